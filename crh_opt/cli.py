@@ -1,0 +1,137 @@
+"""The ``crh-opt`` command line.
+
+Every user-facing error (bad scenario, bad option, unwritable output) becomes one line on stderr
+and exit status 2, never a traceback. Output files are checked for writability before any work
+starts and are written atomically, so nothing already written is lost.
+
+Subcommands are listed in `COMMANDS`: name -> module exposing ``configure(parser)`` and
+``run(args) -> int``. Modules of downstream packages (bounds, reports) are imported only when the
+command line is built, never by the core library.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any, NoReturn
+
+from crh_opt.errors import CrhError
+
+COMMANDS: dict[str, str] = {
+    "simulate": "crh_opt.commands.simulate",
+    "plan": "crh_opt.commands.plan",
+    "evaluate": "crh_opt.commands.evaluate",
+    "validate": "crh_opt.commands.validate",
+    "list": "crh_opt.commands.listing",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line (``crh-opt: error: ...``) and exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the full ``crh-opt`` argument parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser, one subparser per entry of `COMMANDS`.
+    """
+    parser = _Parser(prog="crh-opt", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name, module_name in COMMANDS.items():
+        module = importlib.import_module(module_name)
+        doc = (module.__doc__ or name).strip().splitlines()[0]
+        cmd = sub.add_parser(name, help=doc, description=doc)
+        module.configure(cmd)
+        cmd.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``crh-opt`` command.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status: 0 on success, 2 on bad input or options, 130 when interrupted.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        status: int = args._run(args)
+        return status
+    except CrhError as exc:
+        return fail(str(exc))
+    except OSError as exc:
+        return fail(f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "))
+    except KeyboardInterrupt:
+        print("crh-opt: interrupted", file=sys.stderr)
+        return 130
+
+
+def fail(message: str) -> int:
+    """Print a one-line error and return exit status 2.
+
+    Parameters
+    ----------
+    message : str
+        What went wrong.
+
+    Returns
+    -------
+    int
+        2.
+    """
+    print(f"crh-opt: error: {' '.join(message.split())}", file=sys.stderr)
+    return 2
+
+
+def emit(text: str, out: str | None) -> None:
+    """Write ``text`` to ``out`` atomically, or to stdout when ``out`` is None.
+
+    Parameters
+    ----------
+    text : str
+        The output.
+    out : str or None
+        Destination file.
+    """
+    if out is None:
+        sys.stdout.write(text if text.endswith("\n") else text + "\n")
+    else:
+        from crh_opt.fileio import atomic_write_text
+
+        atomic_write_text(out, text if text.endswith("\n") else text + "\n")
+
+
+def dumps(doc: Any) -> str:
+    """JSON text of ``doc`` (never NaN or infinity).
+
+    Parameters
+    ----------
+    doc : Any
+        A JSON-serialisable value.
+
+    Returns
+    -------
+    str
+        Indented JSON.
+    """
+    return json.dumps(doc, indent=1, allow_nan=False) + "\n"
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Subcommands of ``crh-opt`` (one module each: ``configure(parser)`` and ``run(args)``)."""

@@ -1,0 +1,40 @@
+"""Exceptions that the command line turns into one-line messages and exit status 2."""
+
+from __future__ import annotations
+
+
+class CrhError(Exception):
+    """Base class of the toolkit's user-facing errors (bad input, bad options)."""
+
+
+class ScenarioError(CrhError, ValueError):
+    """A scenario file or dict is malformed.
+
+    Parameters
+    ----------
+    field : str
+        Path of the offending field, e.g. ``targets[3].alpha`` (empty for the whole file).
+    problem : str
+        What is wrong with it.
+    source : str
+        The file the scenario came from, if any.
+    """
+
+    def __init__(self, field: str, problem: str, source: str = "") -> None:
+        self.field = field
+        self.problem = problem
+        self.source = source
+        super().__init__(self._message())
+
+    def _message(self) -> str:
+        where = f"{self.source}: " if self.source else ""
+        what = f"{self.field}: " if self.field else ""
+        return f"{where}{what}{self.problem}"
+
+    def with_source(self, source: str) -> ScenarioError:
+        """Return a copy of this error that names ``source`` as the file."""
+        return ScenarioError(self.field, self.problem, source)
+
+
+class OptionError(CrhError, ValueError):
+    """A solver, bound or command-line option is unknown or has a bad value."""

@@ -1,0 +1,81 @@
+"""Atomic file output: write to a temporary file beside the target, then rename over it.
+
+An interrupted run therefore leaves either the old file or the complete new one, never a
+truncated file.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO
+
+from crh_opt.errors import OptionError
+
+
+def check_writable(path: str | Path, what: str = "output") -> Path:
+    """Fail early, with a one-line error, if ``path`` cannot be written.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file that will be written.
+    what : str
+        What the file is, for the message (e.g. ``"--out"``).
+
+    Returns
+    -------
+    Path
+        The path.
+    """
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise OptionError(f"{what} {p}: is a directory")
+    if not parent.is_dir():
+        raise OptionError(f"{what} {p}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise OptionError(f"{what} {p}: directory {parent} is not writable")
+    return p
+
+
+def atomic_write(path: str | Path, writer: Callable[[IO[bytes]], None]) -> None:
+    """Write ``path`` atomically; ``writer`` receives a binary file object to fill.
+
+    Parameters
+    ----------
+    path : str or Path
+        Destination.
+    writer : callable
+        Called with the open temporary file.
+    """
+    p = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            writer(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, p)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        Destination.
+    text : str
+        Content.
+    """
+    data = text.encode("utf-8")
+    atomic_write(path, lambda fh: fh.write(data))

@@ -1,0 +1,110 @@
+"""CRH formulations: how P_k is posed (objective variant, planning and action horizons).
+
+A formulation is a small frozen parameter set, validated on construction; `FORMULATIONS` is the
+registry whose keys are the ``--formulation`` choices and the scenario's
+``controller.formulation`` values. ``paper`` is the seed paper's rules, unchanged: J (7)-(9) with
+the capture timed at the lead's arrival at y_j, H_k by (11), h_k by (13).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from crh_opt.errors import OptionError
+
+
+@dataclass(frozen=True)
+class Formulation:
+    """Parameters of one CRH formulation.
+
+    Attributes
+    ----------
+    name : str
+        Registry name.
+    description : str
+        One line for listings and reports.
+    capture_timing : {"center", "boundary"}
+        Where J times the capture: at the lead's arrival at the target point y_j (the paper's
+        (8)-(9)) or on entering the disk of radius s_j (what the simulator counts as a visit).
+    turn_weight : float
+        Direction-change cost, in reward units per unit of ``1 - cos`` of each vehicle's heading
+        change (reference [10] of the paper); 0 disables it.
+    action_fraction : float
+        h_k = action_fraction * H_k when H_k >= r, else H_k: (13) uses 1/2.
+    min_step : float
+        Smallest action horizon the controller applies (time units). With (11) and (13) the step is
+        already at least ``min(r / 2, s_min / V_max)`` away from targets; this floor guarantees
+        termination for any formulation (see docs on the termination guarantee).
+    """
+
+    name: str
+    description: str
+    capture_timing: Literal["center", "boundary"] = "center"
+    turn_weight: float = 0.0
+    action_fraction: float = 0.5
+    min_step: float = 1e-6
+
+    def __post_init__(self) -> None:
+        if self.capture_timing not in ("center", "boundary"):
+            raise OptionError(
+                f"formulation {self.name}: capture_timing must be 'center' or 'boundary', "
+                f"got {self.capture_timing!r}"
+            )
+        if not self.turn_weight >= 0.0:
+            raise OptionError(f"formulation {self.name}: turn_weight must be >= 0")
+        if not 0.0 < self.action_fraction <= 1.0:
+            raise OptionError(f"formulation {self.name}: action_fraction must be in (0, 1]")
+        if not self.min_step > 0.0:
+            raise OptionError(f"formulation {self.name}: min_step must be > 0")
+
+    def action_horizon(self, horizon: float, commit_range: float) -> float:
+        """Action horizon h_k from the planning horizon H_k, rule (13).
+
+        Parameters
+        ----------
+        horizon : float
+            Planning horizon H_k.
+        commit_range : float
+            The commit range r: below it the vehicles commit for the whole horizon.
+
+        Returns
+        -------
+        float
+            h_k, never below `min_step`.
+        """
+        h = self.action_fraction * horizon if horizon >= commit_range else horizon
+        return max(h, self.min_step)
+
+
+FORMULATIONS: dict[str, Formulation] = {
+    "paper": Formulation(
+        "paper",
+        "Seed paper: J (7)-(9) timed at the target point, H_k by (11), h_k by (13).",
+    ),
+    "consistent": Formulation(
+        "consistent",
+        "Paper rules, but J times the capture at the disk boundary, as the simulator does.",
+        capture_timing="boundary",
+    ),
+}
+
+
+def get_formulation(name: str) -> Formulation:
+    """Look up a registered formulation by name.
+
+    Parameters
+    ----------
+    name : str
+        A key of `FORMULATIONS`.
+
+    Returns
+    -------
+    Formulation
+        The registered formulation.
+    """
+    try:
+        return FORMULATIONS[name]
+    except KeyError:
+        choices = ", ".join(sorted(FORMULATIONS))
+        raise OptionError(f"unknown formulation {name!r} (choose from {choices})") from None

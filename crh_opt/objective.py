@@ -1,0 +1,171 @@
+"""The expected-reward objective J, equations (7)-(9) with (3)-(5) and (8).
+
+This is the one place where J is computed: every solver reports the value returned here at its
+headings, so a number means the same thing everywhere. Fast solvers may evaluate J their own way
+(a factored, compiled kernel) but are tested against `evaluate_positions`.
+
+For projected positions ``w`` at time ``T = t_k + H_k`` and each target j:
+
+- the proximity set (3)-(4) orders vehicles by travel time ``|w_i - y_j| / V_i`` (ties go to the
+  vehicle listed first): lead ``a = kappa_j^1``, helper ``b = kappa_j^2``;
+- both fly straight at y_j; the capture happens when the lead has covered ``d_a - c_j``, where
+  ``c_j`` is the formulation's capture offset (0 in the paper: the lead reaches y_j itself;
+  ``s_j`` when the capture is timed at the disk boundary, as the simulator does);
+- ``tau_j = T + (d_a - c_j) / V_a`` and the helper is then at ``d_b - V_b (d_a - c_j) / V_a``, (8);
+- ``J_j = R_j(tau_j) * p_{a,b,j}(helper distance)``, (9); ``J = sum_j J_j``, (7).
+
+With a single vehicle alive the helper is missing and ``p = p_min`` of the target.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from crh_opt.capture import capture_probability
+from crh_opt.reward import reward
+
+
+@dataclass(frozen=True)
+class TargetArrays:
+    """Per-target data for batch evaluation of J: every array has leading axis N.
+
+    ``d_star``, ``p_max``, ``p_min``, ``decay`` have shape (N, M, M) over the vehicles being
+    evaluated, in their order; ``single_p_min`` (N,) applies when only one vehicle is alive.
+    """
+
+    positions: np.ndarray
+    r_max: np.ndarray
+    deadline: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    size: np.ndarray
+    capture_offset: np.ndarray
+    d_star: np.ndarray
+    p_max: np.ndarray
+    p_min: np.ndarray
+    decay: np.ndarray
+    single_p_min: np.ndarray
+
+    @property
+    def count(self) -> int:
+        """Number of targets N."""
+        return int(self.positions.shape[0])
+
+
+@dataclass(frozen=True)
+class TargetTerm:
+    """One target's term J_j and how it arises (for ``crh-opt evaluate`` and tests)."""
+
+    target: int
+    lead: int
+    helper: int | None
+    tau: float
+    distance: float
+    probability: float
+    reward: float
+    value: float
+
+
+def evaluate_positions(
+    positions: np.ndarray, speeds: np.ndarray, time: float, targets: TargetArrays
+) -> np.ndarray:
+    """Total expected reward J at a batch of vehicle configurations.
+
+    Parameters
+    ----------
+    positions : numpy.ndarray
+        Vehicle positions at ``time``, shape (B, M, 2) (or (M, 2) for one configuration).
+    speeds : numpy.ndarray
+        Vehicle speeds, shape (M,).
+    time : float
+        The instant the positions refer to (t_k + H_k in P_k).
+    targets : TargetArrays
+        The targets to score.
+
+    Returns
+    -------
+    numpy.ndarray
+        J for each configuration, shape (B,) (a 0-d array for a single configuration).
+    """
+    lead, helper, tau, dist, p, r = _terms(np.asarray(positions, dtype=float), speeds, time, targets)
+    return (r * p).sum(axis=-1)
+
+
+def evaluate_terms(
+    positions: np.ndarray, speeds: np.ndarray, time: float, targets: TargetArrays
+) -> list[TargetTerm]:
+    """Per-target breakdown of J for one configuration.
+
+    Parameters
+    ----------
+    positions : numpy.ndarray
+        Vehicle positions at ``time``, shape (M, 2).
+    speeds : numpy.ndarray
+        Vehicle speeds, shape (M,).
+    time : float
+        The instant the positions refer to.
+    targets : TargetArrays
+        The targets to score.
+
+    Returns
+    -------
+    list of TargetTerm
+        One entry per target, in the order of ``targets``.
+    """
+    lead, helper, tau, dist, p, r = _terms(np.asarray(positions, dtype=float), speeds, time, targets)
+    m = np.asarray(positions).shape[-2]
+    return [
+        TargetTerm(
+            target=j,
+            lead=int(lead[j]),
+            helper=int(helper[j]) if m >= 2 else None,
+            tau=float(tau[j]),
+            distance=float(dist[j]),
+            probability=float(p[j]),
+            reward=float(r[j]),
+            value=float(r[j] * p[j]),
+        )
+        for j in range(targets.count)
+    ]
+
+
+def _terms(
+    positions: np.ndarray, speeds: np.ndarray, time: float, targets: TargetArrays
+) -> tuple[np.ndarray, ...]:
+    """Lead, helper, tau, helper distance, p and R for every (configuration, target)."""
+    speeds = np.asarray(speeds, dtype=float)
+    y = targets.positions
+    # dist[..., i, j]: distance of vehicle i to target j.
+    diff = positions[..., :, None, :] - y
+    dist = np.sqrt(np.einsum("...k,...k->...", diff, diff))
+    travel = dist / speeds[:, None]
+    m = positions.shape[-2]
+    if m >= 2:
+        # Stable sort: equal travel times keep file order, so ties go to the vehicle listed first.
+        order = np.argsort(travel, axis=-2, kind="stable")
+        lead = order[..., 0, :]
+        helper = order[..., 1, :]
+    else:
+        lead = np.zeros(travel.shape[:-2] + travel.shape[-1:], dtype=int)
+        helper = lead
+    d_lead = np.take_along_axis(dist, lead[..., None, :], axis=-2)[..., 0, :]
+    d_help = np.take_along_axis(dist, helper[..., None, :], axis=-2)[..., 0, :]
+    lead_travel = np.maximum(d_lead - targets.capture_offset, 0.0) / speeds[lead]
+    tau = time + lead_travel
+    r = reward(tau, targets.r_max, targets.deadline, targets.alpha, targets.beta)
+    if m >= 2:
+        helper_dist = np.maximum(d_help - speeds[helper] * lead_travel, 0.0)
+        j = np.arange(targets.count)
+        p = capture_probability(
+            helper_dist,
+            targets.d_star[j, lead, helper],
+            targets.p_max[j, lead, helper],
+            targets.p_min[j, lead, helper],
+            targets.decay[j, lead, helper],
+        )
+    else:
+        helper_dist = np.full_like(tau, np.inf)
+        p = np.broadcast_to(targets.single_p_min, tau.shape)
+    return lead, helper, tau, helper_dist, p, r

@@ -1,0 +1,294 @@
+"""`MissionResult`: what a simulated mission produced, self-checking, with JSON output."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+RESULT_FORMAT = "crh-result/1"
+# Keys that record wall-clock time; they are the only ones allowed to differ between two runs
+# with the same seed, and `to_json(timing=False)` leaves them out.
+TIMING_KEYS = frozenset({"elapsed_s", "solve_time_s", "wall_time_s"})
+
+
+@dataclass(frozen=True)
+class Capture:
+    """One visit: target ``target`` captured at ``time`` by ``lead`` with ``helper`` near.
+
+    ``reward`` is the expected reward R_j(t_c) * p; ``success`` is the drawn outcome (None
+    unless the mission was run with sampling).
+    """
+
+    target: str
+    time: float
+    lead: str
+    helper: str | None
+    distance: float | None
+    probability: float
+    target_reward: float
+    reward: float
+    success: bool | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the capture as the JSON object of ``crh-result/1``."""
+        out: dict[str, Any] = {
+            "target": self.target,
+            "time": self.time,
+            "lead": self.lead,
+            "helper": self.helper,
+            "distance": self.distance,
+            "probability": self.probability,
+            "target_reward": self.target_reward,
+            "reward": self.reward,
+        }
+        if self.success is not None:
+            out["success"] = self.success
+        return out
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One control step: the P_k solved at ``time`` (or an idle step) and what was applied."""
+
+    index: int
+    time: float
+    trigger: str
+    horizon: float | None
+    action_horizon: float | None
+    applied: float
+    headings: tuple[float | None, ...]
+    objective: float | None
+    evaluations: int
+    elapsed_s: float
+    status: str
+    solver: str | None
+    fallback: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the step as a JSON object."""
+        return {
+            "index": self.index,
+            "time": self.time,
+            "trigger": self.trigger,
+            "horizon": self.horizon,
+            "action_horizon": self.action_horizon,
+            "applied": self.applied,
+            "headings": list(self.headings),
+            "objective": self.objective,
+            "evaluations": self.evaluations,
+            "elapsed_s": self.elapsed_s,
+            "status": self.status,
+            "solver": self.solver,
+            "fallback": self.fallback,
+        }
+
+
+@dataclass(frozen=True)
+class MissionResult:
+    """The outcome of one mission.
+
+    Attributes
+    ----------
+    scenario : str
+        Scenario name.
+    solver : dict
+        Solver name and options.
+    formulation : str
+        Formulation used.
+    seed : int or None
+        The seed the run was given.
+    sampled : bool
+        Whether capture successes were drawn.
+    captures : tuple of Capture
+        Every visit, in time order.
+    end_time : float
+        When the mission ended.
+    end_reason : str
+        ``mission_time``, ``all_targets_visited``, ``no_vehicles`` or ``step_limit``.
+    vehicles : tuple of str
+        Vehicle ids (order of the trajectory's position rows).
+    targets : tuple of str
+        Target ids of the scenario.
+    times : tuple of float
+        Segment end times of the trajectory (the first is 0).
+    positions : tuple
+        Per time, per vehicle, ``[x, y]`` or None once the vehicle has failed.
+    steps : tuple of StepRecord
+        Every control step.
+    failures : dict
+        Vehicle id -> time it left the mission.
+    """
+
+    scenario: str
+    solver: dict[str, Any]
+    formulation: str
+    seed: int | None
+    sampled: bool
+    captures: tuple[Capture, ...]
+    end_time: float
+    end_reason: str
+    vehicles: tuple[str, ...]
+    targets: tuple[str, ...]
+    times: tuple[float, ...]
+    positions: tuple[tuple[tuple[float, float] | None, ...], ...]
+    steps: tuple[StepRecord, ...]
+    failures: dict[str, float] = field(default_factory=dict)
+    policy: str = "crh"
+
+    def __post_init__(self) -> None:
+        # Self-check: a result that breaks these is a simulator bug, never a user error.
+        times = [c.time for c in self.captures]
+        assert times == sorted(times), "captures out of time order"
+        assert len({c.target for c in self.captures}) == len(self.captures), "target visited twice"
+        assert all(0.0 <= c.probability <= 1.0 for c in self.captures), "probability out of [0,1]"
+        assert all(math.isfinite(c.reward) for c in self.captures), "non-finite reward"
+        assert len(self.times) == len(self.positions), "trajectory times/positions mismatch"
+
+    @property
+    def total_reward(self) -> float:
+        """Total expected reward: the sum over captures of R_j(t_c) * p."""
+        return math.fsum(c.reward for c in self.captures)
+
+    @property
+    def realized_reward(self) -> float | None:
+        """Sum of R_j(t_c) over successful captures (None unless sampled)."""
+        if not self.sampled:
+            return None
+        return math.fsum(c.target_reward for c in self.captures if c.success)
+
+    @property
+    def completion_time(self) -> float | None:
+        """Time of the last capture (None if nothing was captured)."""
+        return self.captures[-1].time if self.captures else None
+
+    @property
+    def all_visited(self) -> bool:
+        """True when every target of the scenario was visited."""
+        return len(self.captures) == len(self.targets)
+
+    @property
+    def solve_time_s(self) -> float:
+        """Total wall time spent solving P_k."""
+        return math.fsum(s.elapsed_s for s in self.steps)
+
+    @property
+    def problems_solved(self) -> int:
+        """Number of P_k solved (idle steps excluded)."""
+        return sum(1 for s in self.steps if s.horizon is not None)
+
+    def to_dict(self, timing: bool = True) -> dict[str, Any]:
+        """Return the ``crh-result/1`` document.
+
+        Parameters
+        ----------
+        timing : bool
+            Include wall-clock fields (``elapsed_s``, ``solve_time_s``); leave them out to get
+            output that is byte-identical across runs with the same seed.
+
+        Returns
+        -------
+        dict
+            The JSON document as a dict.
+        """
+        doc: dict[str, Any] = {
+            "format": RESULT_FORMAT,
+            "scenario": self.scenario,
+            "policy": self.policy,
+            "solver": self.solver,
+            "formulation": self.formulation,
+            "seed": self.seed,
+            "total_reward": self.total_reward,
+            "realized_reward": self.realized_reward,
+            "completion_time": self.completion_time,
+            "end_time": self.end_time,
+            "end_reason": self.end_reason,
+            "all_visited": self.all_visited,
+            "captures": [c.to_dict() for c in self.captures],
+            "failures": dict(self.failures),
+            "trajectory": {
+                "vehicles": list(self.vehicles),
+                "times": list(self.times),
+                "positions": [
+                    [None if p is None else [p[0], p[1]] for p in row] for row in self.positions
+                ],
+            },
+            "stats": {
+                "problems_solved": self.problems_solved,
+                "steps": len(self.steps),
+                "evaluations": sum(s.evaluations for s in self.steps),
+                "fallbacks": sum(1 for s in self.steps if s.fallback),
+                "solve_time_s": self.solve_time_s,
+            },
+            "steps": [s.to_dict() for s in self.steps],
+        }
+        return strip_timing(doc) if not timing else doc
+
+    def to_json(self, timing: bool = True, indent: int | None = 1) -> str:
+        """Serialise `to_dict` as JSON (NaN and infinities are never written).
+
+        Parameters
+        ----------
+        timing : bool
+            Include wall-clock fields.
+        indent : int or None
+            JSON indentation.
+
+        Returns
+        -------
+        str
+            The JSON text.
+        """
+        return json.dumps(self.to_dict(timing=timing), indent=indent, allow_nan=False) + "\n"
+
+    def summary(self) -> str:
+        """A short human-readable report of the mission.
+
+        Returns
+        -------
+        str
+            Several lines: totals, then one line per capture.
+        """
+        lines = [
+            f"scenario {self.scenario}: policy {self.policy}, solver {self.solver['name']}, "
+            f"formulation {self.formulation}",
+            f"total expected reward {self.total_reward:.4f}"
+            + (
+                f", realised {self.realized_reward:.4f}"
+                if self.realized_reward is not None
+                else ""
+            ),
+            f"captures {len(self.captures)}/{len(self.targets)}, completion time "
+            + ("-" if self.completion_time is None else f"{self.completion_time:.4f}")
+            + f", mission ended at {self.end_time:.4f} ({self.end_reason})",
+            f"P_k solved {self.problems_solved}, solver time {self.solve_time_s:.3f} s",
+        ]
+        for c in self.captures:
+            helper = c.helper or "-"
+            drawn = "" if c.success is None else ("  success" if c.success else "  failed")
+            lines.append(
+                f"  t={c.time:9.4f}  {c.target:>6}  lead {c.lead:>4}  helper {helper:>4}  "
+                f"p={c.probability:.4f}  R={c.target_reward:9.4f}  E={c.reward:9.4f}{drawn}"
+            )
+        return "\n".join(lines)
+
+
+def strip_timing(value: Any) -> Any:
+    """Recursively drop the wall-clock keys (`TIMING_KEYS`) from a JSON-like value.
+
+    Parameters
+    ----------
+    value : Any
+        A dict, list or scalar.
+
+    Returns
+    -------
+    Any
+        The value without timing fields.
+    """
+    if isinstance(value, dict):
+        return {k: strip_timing(v) for k, v in value.items() if k not in TIMING_KEYS}
+    if isinstance(value, list):
+        return [strip_timing(v) for v in value]
+    return value

@@ -1,0 +1,578 @@
+"""Scenario files (format ``crh-scenario/1``): parsing, validation and the immutable `Scenario`.
+
+A scenario is read from JSON or TOML (same schema), every field is checked, and the result is a
+frozen `Scenario` whose arrays are read-only. Errors raise `ScenarioError` naming the field path
+(``targets[3].alpha``) and the problem. Unknown fields are errors, not warnings: a misspelt
+optional field (``apears_at``) would otherwise be silently replaced by its default.
+
+Capture-parameter precedence (field by field, most specific first):
+
+1. ``capture.pairs`` entry for the unordered vehicle pair,
+2. the target's own ``capture`` object,
+3. the global ``capture`` object,
+4. the paper's values (``d_star=2, p_max=1, p_min=0, decay=2``).
+
+So a pair's capability (Section II-A's heterogeneity) beats a target's override, which beats the
+mission default; a field absent at one level falls through to the next.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from crh_opt.errors import ScenarioError
+
+FORMAT = "crh-scenario/1"
+CAPTURE_FIELDS = ("d_star", "p_max", "p_min", "decay")
+PAPER_CAPTURE = {"d_star": 2.0, "p_max": 1.0, "p_min": 0.0, "decay": 2.0}
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A vehicle: constant speed ``speed`` along its heading, dynamics (1).
+
+    ``heading`` (radians, default 0) is the initial heading: what the vehicle flies while no
+    target is present, and the reference of a direction-change cost.
+    """
+
+    id: str
+    position: tuple[float, float]
+    speed: float
+    fails_at: float | None = None
+    heading: float = 0.0
+
+
+@dataclass(frozen=True)
+class CaptureOverride:
+    """Capture parameters set at one level of the precedence; ``None`` falls through."""
+
+    d_star: float | None = None
+    p_max: float | None = None
+    p_min: float | None = None
+    decay: float | None = None
+
+    def get(self, name: str) -> float | None:
+        """Return the field ``name`` (one of `CAPTURE_FIELDS`)."""
+        value: float | None = getattr(self, name)
+        return value
+
+
+@dataclass(frozen=True)
+class PairCapture:
+    """A capture override for the unordered pair of vehicles ``vehicles``."""
+
+    vehicles: tuple[str, str]
+    params: CaptureOverride
+
+
+@dataclass(frozen=True)
+class Target:
+    """A target: reward (2) with ``reward``=R_max, ``deadline``=D, ``alpha``, ``beta``."""
+
+    id: str
+    position: tuple[float, float]
+    reward: float
+    deadline: float
+    alpha: float
+    beta: float
+    size: float
+    appears_at: float = 0.0
+    capture: CaptureOverride = field(default_factory=CaptureOverride)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Controller settings carried by the scenario (``controller`` object)."""
+
+    commit_range: float = 0.3
+    formulation: str = "paper"
+
+
+@dataclass(frozen=True)
+class CaptureTable:
+    """Capture parameters resolved for every (target, vehicle, vehicle) triple.
+
+    Each array has shape (N, M, M) over all of the scenario's targets and vehicles; entry
+    ``[j, a, b]`` applies when vehicles ``a`` and ``b`` capture target ``j`` (symmetric in a, b).
+    ``single_p_min[j]`` is the probability used when fewer than two vehicles are alive.
+    """
+
+    d_star: np.ndarray
+    p_max: np.ndarray
+    p_min: np.ndarray
+    decay: np.ndarray
+    single_p_min: np.ndarray
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated, immutable mission description. Build it with `load_scenario` or `parse`."""
+
+    name: str
+    mission_time: float
+    vehicles: tuple[Vehicle, ...]
+    targets: tuple[Target, ...]
+    capture: CaptureOverride
+    pairs: tuple[PairCapture, ...] = ()
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    description: str = ""
+    source: str = ""
+
+    # -- arrays for batch evaluation (read-only, computed once) --------------------------------
+    @cached_property
+    def vehicle_ids(self) -> tuple[str, ...]:
+        """Vehicle ids in file order."""
+        return tuple(v.id for v in self.vehicles)
+
+    @cached_property
+    def target_ids(self) -> tuple[str, ...]:
+        """Target ids in file order."""
+        return tuple(t.id for t in self.targets)
+
+    @cached_property
+    def vehicle_positions(self) -> np.ndarray:
+        """Initial vehicle positions, shape (M, 2)."""
+        return _frozen(np.array([v.position for v in self.vehicles], dtype=float).reshape(-1, 2))
+
+    @cached_property
+    def speeds(self) -> np.ndarray:
+        """Vehicle speeds, shape (M,)."""
+        return _frozen(np.array([v.speed for v in self.vehicles], dtype=float))
+
+    @cached_property
+    def fail_times(self) -> np.ndarray:
+        """Failure time of each vehicle (``inf`` if it never fails), shape (M,)."""
+        return _frozen(
+            np.array(
+                [math.inf if v.fails_at is None else v.fails_at for v in self.vehicles], dtype=float
+            )
+        )
+
+    @cached_property
+    def target_positions(self) -> np.ndarray:
+        """Target positions, shape (N, 2)."""
+        return _frozen(np.array([t.position for t in self.targets], dtype=float).reshape(-1, 2))
+
+    def target_array(self, name: str) -> np.ndarray:
+        """One numeric target field (``reward``, ``deadline``, ...) as a read-only (N,) array."""
+        return _frozen(np.array([getattr(t, name) for t in self.targets], dtype=float))
+
+    @cached_property
+    def capture_table(self) -> CaptureTable:
+        """Capture parameters for every (target, vehicle pair), by the documented precedence."""
+        n, m = len(self.targets), len(self.vehicles)
+        index = {vid: i for i, vid in enumerate(self.vehicle_ids)}
+        arrays = {}
+        for name in CAPTURE_FIELDS:
+            base = np.empty((n, m, m))
+            for j, target in enumerate(self.targets):
+                base[j] = _resolve(name, target.capture, self.capture)
+            for pair in self.pairs:
+                value = pair.params.get(name)
+                if value is not None:
+                    a, b = index[pair.vehicles[0]], index[pair.vehicles[1]]
+                    base[:, a, b] = base[:, b, a] = value
+            arrays[name] = _frozen(base)
+        single = np.array([_resolve("p_min", t.capture, self.capture) for t in self.targets])
+        return CaptureTable(single_p_min=_frozen(single), **arrays)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the scenario as a plain dict in the file schema (round-trips through `parse`)."""
+        out: dict[str, Any] = {"format": FORMAT, "name": self.name}
+        if self.description:
+            out["description"] = self.description
+        out["mission_time"] = self.mission_time
+        out["vehicles"] = []
+        for v in self.vehicles:
+            vd: dict[str, Any] = {"id": v.id, "position": list(v.position), "speed": v.speed,
+                                  "heading": v.heading}
+            if v.fails_at is not None:
+                vd["fails_at"] = v.fails_at
+            out["vehicles"].append(vd)
+        out["targets"] = []
+        for t in self.targets:
+            td: dict[str, Any] = {
+                "id": t.id,
+                "position": list(t.position),
+                "reward": t.reward,
+                "deadline": t.deadline,
+                "alpha": t.alpha,
+                "beta": t.beta,
+                "size": t.size,
+                "appears_at": t.appears_at,
+            }
+            cap = _override_dict(t.capture)
+            if cap:
+                td["capture"] = cap
+            out["targets"].append(td)
+        capture = _override_dict(self.capture)
+        if self.pairs:
+            capture["pairs"] = [
+                {"vehicles": list(p.vehicles), **_override_dict(p.params)} for p in self.pairs
+            ]
+        out["capture"] = capture
+        out["controller"] = {
+            "commit_range": self.controller.commit_range,
+            "formulation": self.controller.formulation,
+        }
+        return out
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
+
+
+def _resolve(name: str, *levels: CaptureOverride) -> float:
+    for level in levels:
+        value = level.get(name)
+        if value is not None:
+            return value
+    return PAPER_CAPTURE[name]
+
+
+def _override_dict(override: CaptureOverride) -> dict[str, Any]:
+    return {k: override.get(k) for k in CAPTURE_FIELDS if override.get(k) is not None}
+
+
+# ---------------------------------------------------------------------------------------------
+# Parsing and validation
+# ---------------------------------------------------------------------------------------------
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file (``.json`` or ``.toml``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to read. The schema is documented in ``docs/scenario-format.md``.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read or parsed, or any field is missing or invalid.
+    """
+    path = Path(path)
+    source = str(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ScenarioError("", f"cannot read file ({exc.strerror or exc})", source) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError("", "file is not UTF-8 text", source) from None
+    try:
+        if path.suffix.lower() == ".toml":
+            data: Any = tomllib.loads(text)
+        else:
+            data = json.loads(text, parse_constant=_reject_constant)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError("", f"invalid TOML ({exc})", source) from None
+    except json.JSONDecodeError as exc:
+        raise ScenarioError("", f"invalid JSON at line {exc.lineno} column {exc.colno} ({exc.msg})",
+                            source) from None
+    except ValueError as exc:
+        raise ScenarioError("", str(exc), source) from None
+    try:
+        return parse(data, source=source, default_name=path.stem)
+    except ScenarioError as exc:
+        raise exc.with_source(source) from None
+    except RecursionError:
+        raise ScenarioError("", "document is nested too deeply", source) from None
+
+
+def _reject_constant(name: str) -> float:
+    raise ValueError(f"invalid JSON: {name} is not a number a scenario may contain")
+
+
+def parse(data: Any, source: str = "", default_name: str = "scenario") -> Scenario:
+    """Validate a scenario given as a plain dict (the decoded JSON/TOML document).
+
+    Parameters
+    ----------
+    data : Any
+        The decoded document.
+    source : str
+        File name recorded in the scenario and in error messages.
+    default_name : str
+        Name used when the document has no ``name`` field.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+    """
+    top = _mapping(data, "")
+    _check_keys(
+        top,
+        "",
+        required=("format", "mission_time", "vehicles", "targets"),
+        optional=("name", "description", "capture", "controller"),
+    )
+    fmt = top["format"]
+    if fmt != FORMAT:
+        raise ScenarioError("format", f"unknown format {fmt!r} (this version reads {FORMAT!r})")
+    name = _string(top.get("name", default_name), "name")
+    description = _string(top.get("description", ""), "description", allow_empty=True)
+    mission_time = _number(top["mission_time"], "mission_time", low=0.0, low_open=True)
+
+    vehicles_raw = _sequence(top["vehicles"], "vehicles")
+    if not vehicles_raw:
+        raise ScenarioError("vehicles", "must list at least one vehicle")
+    vehicles = tuple(_vehicle(v, f"vehicles[{i}]") for i, v in enumerate(vehicles_raw))
+    _unique([v.id for v in vehicles], "vehicles")
+
+    targets_raw = _sequence(top["targets"], "targets")
+    targets = tuple(_target(t, f"targets[{i}]") for i, t in enumerate(targets_raw))
+    _unique([t.id for t in targets], "targets")
+
+    capture_raw = _mapping(top.get("capture", {}), "capture")
+    capture = _capture(capture_raw, "capture", allow_pairs=True)
+    vehicle_ids = [v.id for v in vehicles]
+    pairs = _pairs(capture_raw.get("pairs", []), "capture.pairs", vehicle_ids)
+    controller = _controller(top.get("controller", {}), "controller")
+
+    scenario = Scenario(
+        name=name,
+        mission_time=mission_time,
+        vehicles=vehicles,
+        targets=targets,
+        capture=capture,
+        pairs=pairs,
+        controller=controller,
+        description=description,
+        source=source,
+    )
+    _check_probabilities(scenario)
+    return scenario
+
+
+def _check_probabilities(scenario: Scenario) -> None:
+    """p_min <= p_max must hold after merging every level, not only within each level."""
+    table = scenario.capture_table
+    bad = np.argwhere(table.p_min > table.p_max + 1e-15)
+    for j, a, b in bad:
+        if a == b:
+            continue
+        pair = f"{scenario.vehicle_ids[a]}, {scenario.vehicle_ids[b]}"
+        raise ScenarioError(
+            f"targets[{j}].capture",
+            f"resolved p_min {table.p_min[j, a, b]:g} exceeds p_max {table.p_max[j, a, b]:g} "
+            f"for vehicles ({pair})",
+        )
+    for j in range(len(scenario.targets)):
+        cap = scenario.targets[j].capture
+        p_min = _resolve("p_min", cap, scenario.capture)
+        p_max = _resolve("p_max", cap, scenario.capture)
+        if p_min > p_max:
+            raise ScenarioError(
+                f"targets[{j}].capture", f"resolved p_min {p_min:g} exceeds p_max {p_max:g}"
+            )
+
+
+def _vehicle(raw: Any, path: str) -> Vehicle:
+    d = _mapping(raw, path)
+    _check_keys(d, path, required=("id", "position", "speed"), optional=("fails_at", "heading"))
+    fails_at = d.get("fails_at")
+    return Vehicle(
+        id=_string(d["id"], f"{path}.id"),
+        position=_point(d["position"], f"{path}.position"),
+        speed=_number(d["speed"], f"{path}.speed", low=0.0, low_open=True),
+        fails_at=None if fails_at is None else _number(fails_at, f"{path}.fails_at", low=0.0),
+        heading=_number(d.get("heading", 0.0), f"{path}.heading"),
+    )
+
+
+def _target(raw: Any, path: str) -> Target:
+    d = _mapping(raw, path)
+    _check_keys(
+        d,
+        path,
+        required=("id", "position", "reward", "deadline", "alpha", "beta", "size"),
+        optional=("appears_at", "capture"),
+    )
+    return Target(
+        id=_string(d["id"], f"{path}.id"),
+        position=_point(d["position"], f"{path}.position"),
+        reward=_number(d["reward"], f"{path}.reward", low=0.0, low_open=True),
+        deadline=_number(d["deadline"], f"{path}.deadline", low=0.0, low_open=True),
+        alpha=_number(d["alpha"], f"{path}.alpha", low=0.0, low_open=True, high=1.0),
+        beta=_number(d["beta"], f"{path}.beta", low=0.0, low_open=True),
+        size=_number(d["size"], f"{path}.size", low=0.0, low_open=True),
+        appears_at=_number(d.get("appears_at", 0.0), f"{path}.appears_at", low=0.0),
+        capture=_capture(_mapping(d.get("capture", {}), f"{path}.capture"), f"{path}.capture"),
+    )
+
+
+def _capture(d: Mapping[str, Any], path: str, allow_pairs: bool = False) -> CaptureOverride:
+    optional = (*CAPTURE_FIELDS, "pairs") if allow_pairs else CAPTURE_FIELDS
+    _check_keys(d, path, required=(), optional=optional)
+    return _override_values(d, path)
+
+
+def _override_values(d: Mapping[str, Any], path: str) -> CaptureOverride:
+    values: dict[str, float] = {}
+    if "d_star" in d:
+        values["d_star"] = _number(d["d_star"], f"{path}.d_star", low=0.0)
+    if "p_max" in d:
+        values["p_max"] = _number(d["p_max"], f"{path}.p_max", low=0.0, high=1.0)
+    if "p_min" in d:
+        values["p_min"] = _number(d["p_min"], f"{path}.p_min", low=0.0, high=1.0)
+    if "decay" in d:
+        values["decay"] = _number(d["decay"], f"{path}.decay", low=0.0, low_open=True)
+    if "p_min" in values and "p_max" in values and values["p_min"] > values["p_max"]:
+        raise ScenarioError(f"{path}.p_min", f"{values['p_min']:g} exceeds p_max {values['p_max']:g}")
+    return CaptureOverride(**values)
+
+
+def _pairs(raw: Any, path: str, vehicle_ids: Sequence[str]) -> tuple[PairCapture, ...]:
+    seen: dict[frozenset[str], int] = {}
+    out = []
+    for i, item in enumerate(_sequence(raw, path)):
+        p = f"{path}[{i}]"
+        d = _mapping(item, p)
+        _check_keys(d, p, required=("vehicles",), optional=CAPTURE_FIELDS)
+        ids = _sequence(d["vehicles"], f"{p}.vehicles")
+        if len(ids) != 2:
+            raise ScenarioError(f"{p}.vehicles", f"must name exactly 2 vehicles, got {len(ids)}")
+        a = _string(ids[0], f"{p}.vehicles[0]")
+        b = _string(ids[1], f"{p}.vehicles[1]")
+        for k, vid in enumerate((a, b)):
+            if vid not in vehicle_ids:
+                raise ScenarioError(f"{p}.vehicles[{k}]", f"unknown vehicle id {vid!r}")
+        if a == b:
+            raise ScenarioError(f"{p}.vehicles", f"names vehicle {a!r} twice")
+        key = frozenset((a, b))
+        if key in seen:
+            raise ScenarioError(
+                f"{p}.vehicles", f"pair ({a}, {b}) is already given at {path}[{seen[key]}]"
+            )
+        seen[key] = i
+        out.append(PairCapture(vehicles=(a, b), params=_override_values(d, p)))
+    return tuple(out)
+
+
+def _controller(raw: Any, path: str) -> ControllerConfig:
+    # Imported here: the formulation registry is part of the core but is not needed to parse
+    # anything else, and importing lazily keeps scenario.py free of import cycles.
+    from crh_opt.formulations import FORMULATIONS
+
+    d = _mapping(raw, path)
+    _check_keys(d, path, required=(), optional=("commit_range", "formulation"))
+    formulation = _string(d.get("formulation", "paper"), f"{path}.formulation")
+    if formulation not in FORMULATIONS:
+        choices = ", ".join(sorted(FORMULATIONS))
+        raise ScenarioError(
+            f"{path}.formulation", f"unknown formulation {formulation!r} (choose from {choices})"
+        )
+    return ControllerConfig(
+        commit_range=_number(d.get("commit_range", 0.3), f"{path}.commit_range", low=0.0),
+        formulation=formulation,
+    )
+
+
+# -- primitive checks ---------------------------------------------------------------------------
+
+
+def _type_name(value: Any) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, (int, float)):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, Mapping):
+        return "an object"
+    if isinstance(value, (list, tuple)):
+        return "a list"
+    return type(value).__name__
+
+
+def _mapping(value: Any, path: str) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ScenarioError(path, f"must be an object, got {_type_name(value)}")
+    return value
+
+
+def _sequence(value: Any, path: str) -> Sequence[Any]:
+    if not isinstance(value, (list, tuple)):
+        raise ScenarioError(path, f"must be a list, got {_type_name(value)}")
+    return value
+
+
+def _check_keys(
+    d: Mapping[str, Any], path: str, required: Sequence[str], optional: Sequence[str]
+) -> None:
+    prefix = f"{path}." if path else ""
+    for key in required:
+        if key not in d:
+            raise ScenarioError(f"{prefix}{key}", "is required but missing")
+    unknown = [k for k in d if k not in required and k not in optional]
+    if unknown:
+        names = ", ".join(repr(str(k)) for k in unknown)
+        allowed = ", ".join((*required, *optional))
+        raise ScenarioError(path or "(top level)", f"unknown field {names} (allowed: {allowed})")
+
+
+def _string(value: Any, path: str, allow_empty: bool = False) -> str:
+    if not isinstance(value, str):
+        raise ScenarioError(path, f"must be a string, got {_type_name(value)}")
+    if not allow_empty and not value.strip():
+        raise ScenarioError(path, "must not be empty")
+    return value
+
+
+def _number(
+    value: Any,
+    path: str,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(path, f"must be a number, got {_type_name(value)}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ScenarioError(path, "is too large to be a finite number") from None
+    if not math.isfinite(x):
+        raise ScenarioError(path, f"must be finite, got {x}")
+    if low is not None and (x <= low if low_open else x < low):
+        op = ">" if low_open else ">="
+        raise ScenarioError(path, f"must be {op} {low:g}, got {x:g}")
+    if high is not None and x > high:
+        raise ScenarioError(path, f"must be <= {high:g}, got {x:g}")
+    return x
+
+
+def _point(value: Any, path: str) -> tuple[float, float]:
+    seq = _sequence(value, path)
+    if len(seq) != 2:
+        raise ScenarioError(path, f"must be [x, y], got {len(seq)} numbers")
+    return (_number(seq[0], f"{path}[0]"), _number(seq[1], f"{path}[1]"))
+
+
+def _unique(ids: Sequence[str], path: str) -> None:
+    seen: dict[str, int] = {}
+    for i, vid in enumerate(ids):
+        if vid in seen:
+            raise ScenarioError(f"{path}[{i}].id", f"duplicate id {vid!r} (also {path}[{seen[vid]}])")
+        seen[vid] = i
