@@ -1,0 +1,126 @@
+"""The ``crh-opt`` command line, run as a user would (a subprocess per call)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import SCENARIOS, make_doc
+
+from crh_opt import expected_reward, load_scenario
+
+FIG3 = str(SCENARIOS / "paper_fig3.json")
+
+
+def cli(*args: str) -> subprocess.CompletedProcess[str]:
+    """Run ``python -m crh_opt ARGS`` and capture its output."""
+    return subprocess.run([sys.executable, "-m", "crh_opt", *args], capture_output=True,
+                          text=True, timeout=300, check=False)
+
+
+def assert_clean_error(proc: subprocess.CompletedProcess[str], *words: str) -> None:
+    """Exit 2, one line on stderr naming the problem, no traceback."""
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+def test_simulate_json_contract(tmp_path: Path) -> None:
+    """simulate --json --out writes crh-result/1 with the documented fields."""
+    out = tmp_path / "run.json"
+    proc = cli("simulate", FIG3, "--json", "--out", str(out), "--sample", "--seed", "4")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(out.read_text())
+    assert doc["format"] == "crh-result/1"
+    for key in ("scenario", "solver", "seed", "total_reward", "realized_reward",
+                "completion_time", "captures", "trajectory", "stats"):
+        assert key in doc
+    assert doc["seed"] == 4 and doc["solver"]["name"] == "grid"
+    assert doc["total_reward"] == pytest.approx(sum(c["reward"] for c in doc["captures"]))
+    for c in doc["captures"]:
+        assert {"target", "time", "lead", "helper", "probability", "reward"} <= set(c)
+    assert doc["stats"]["problems_solved"] > 0 and doc["stats"]["solve_time_s"] > 0
+    traj = doc["trajectory"]
+    assert len(traj["times"]) == len(traj["positions"]) and traj["vehicles"] == ["v1", "v2"]
+
+
+def test_same_seed_byte_identical_json(tmp_path: Path) -> None:
+    """Two runs with the same seed give byte-identical JSON once wall-clock fields are left out."""
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    for path in (a, b):
+        proc = cli("simulate", FIG3, "--json", "--no-timing", "--sample", "--seed", "9",
+                   "--out", str(path))
+        assert proc.returncode == 0, proc.stderr
+    assert a.read_bytes() == b.read_bytes()
+    assert "elapsed_s" not in a.read_text()
+
+
+def test_plot_png_and_svg(tmp_path: Path) -> None:
+    """--plot writes a PNG or an SVG, headless."""
+    for name in ("fig.png", "fig.svg"):
+        proc = cli("simulate", FIG3, "--plot", str(tmp_path / name))
+        assert proc.returncode == 0, proc.stderr
+        assert (tmp_path / name).stat().st_size > 1000
+    assert (tmp_path / "fig.png").read_bytes()[:4] == b"\x89PNG"
+    assert b"<svg" in (tmp_path / "fig.svg").read_bytes()[:2000]
+
+
+def test_plan_and_evaluate_agree() -> None:
+    """plan's objective equals evaluate's J at the projected positions."""
+    proc = cli("plan", FIG3, "--json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    for key in ("horizon", "action_horizon", "headings", "objective", "evaluations",
+                "elapsed_s", "status"):
+        assert key in doc
+    sc = load_scenario(FIG3)
+    u = np.array(doc["headings"])
+    x = sc.vehicle_positions + doc["horizon"] * sc.speeds[:, None] * np.c_[np.cos(u), np.sin(u)]
+    pos = " ".join(f"{float(a)!r},{float(b)!r}" for a, b in x)
+    ev = cli("evaluate", FIG3, "--time", repr(doc["horizon"]), "--positions", pos, "--json")
+    assert ev.returncode == 0, ev.stderr
+    j = json.loads(ev.stdout)["J"]
+    assert j == pytest.approx(doc["objective"], rel=1e-12)
+    assert j == pytest.approx(expected_reward(sc, doc["horizon"], x), rel=1e-12)
+
+
+def test_validate(tmp_path: Path) -> None:
+    """validate says ok for a good file and names the field for a bad one."""
+    ok = cli("validate", FIG3)
+    assert ok.returncode == 0 and "ok" in ok.stdout
+    doc = make_doc()
+    doc["targets"][0]["alpha"] = 3
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    assert_clean_error(cli("validate", str(bad)), "bad.json", "targets[0].alpha", "<= 1")
+
+
+def test_misuse_gets_one_line_errors(tmp_path: Path) -> None:
+    """Unknown solver, bad --solver-opt, unreadable file, unwritable output: exit 2, one line."""
+    assert_clean_error(cli("simulate", FIG3, "--solver", "nope"), "invalid choice")
+    assert_clean_error(cli("simulate", FIG3, "--solver-opt", "resolution=abc"), "resolution")
+    assert_clean_error(cli("simulate", FIG3, "--solver-opt", "bogus=1"), "unknown option")
+    assert_clean_error(cli("simulate", FIG3, "--solver-opt", "resolution=2"), ">= 4")
+    assert_clean_error(cli("simulate", FIG3, "--solver-opt", "noequals"), "KEY=VALUE")
+    assert_clean_error(cli("simulate", str(tmp_path / "missing.json")), "cannot read file")
+    assert_clean_error(cli("simulate", FIG3, "--out", str(tmp_path / "no" / "x.json")),
+                       "does not exist")
+    assert_clean_error(cli("simulate", FIG3, "--plot", str(tmp_path / "x.gif")), ".png or .svg")
+    assert_clean_error(cli("evaluate", FIG3, "--time", "1", "--positions", "1,2"), "expected 2")
+    assert_clean_error(cli("frobnicate"), "invalid choice")
+
+
+def test_failed_run_keeps_existing_output(tmp_path: Path) -> None:
+    """A run that fails on bad input leaves an existing output file as it was."""
+    out = tmp_path / "run.json"
+    out.write_text("previous result\n")
+    proc = cli("simulate", FIG3, "--out", str(out), "--solver-opt", "resolution=1")
+    assert proc.returncode == 2
+    assert out.read_text() == "previous result\n"

@@ -1,0 +1,174 @@
+"""Scenario files: the shipped ones are valid; every malformed field gets a precise error."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import SCENARIOS, make_doc
+
+from crh_opt import ScenarioError, load_scenario, parse
+
+
+def test_shipped_scenarios_load(shipped: list[Path]) -> None:
+    """Every shipped scenario validates, including the paper's figures and Table-I cases."""
+    names = {p.stem for p in shipped}
+    assert {"paper_fig3", "paper_fig4"} | {f"table1_case{k}" for k in range(1, 6)} <= names
+    for path in shipped:
+        sc = load_scenario(path)
+        assert sc.vehicles and sc.mission_time > 0
+    fig4 = load_scenario(SCENARIOS / "paper_fig4.json")
+    assert len(fig4.targets) == 8 and sum(t.appears_at > 0 for t in fig4.targets) == 2
+    fig3 = load_scenario(SCENARIOS / "paper_fig3.json")
+    assert (len(fig3.vehicles), len(fig3.targets), fig3.mission_time) == (2, 4, 60.0)
+
+
+def test_round_trip_and_toml(tmp_path: Path) -> None:
+    """to_dict round-trips through parse, and TOML with the same schema gives the same scenario."""
+    sc = load_scenario(SCENARIOS / "paper_fig4.json")
+    again = parse(sc.to_dict())
+    assert again.to_dict() == sc.to_dict()
+    toml = tmp_path / "fig.toml"
+    toml.write_text(_to_toml(sc.to_dict()))
+    assert load_scenario(toml).to_dict() == sc.to_dict()
+
+
+def test_scenario_is_immutable() -> None:
+    """Scenario fields cannot be reassigned and its arrays are read-only."""
+    sc = parse(make_doc())
+    with pytest.raises(AttributeError):
+        sc.mission_time = 3.0  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        sc.vehicle_positions[0, 0] = 1.0
+    with pytest.raises(ValueError):
+        sc.capture_table.p_max[0, 0, 1] = 0.0
+
+
+BAD: list[tuple[str, Any, str, str]] = [
+    # (path into the doc, new value, field named in the error, words in the error)
+    ("format", "crh-scenario/9", "format", "unknown format"),
+    ("mission_time", -1.0, "mission_time", "> 0"),
+    ("mission_time", "60", "mission_time", "must be a number"),
+    ("mission_time", True, "mission_time", "must be a number"),
+    ("vehicles", [], "vehicles", "at least one"),
+    ("vehicles", {}, "vehicles", "must be a list"),
+    ("vehicles.0.speed", -1.0, "vehicles[0].speed", "> 0"),
+    ("vehicles.0.speed", 0.0, "vehicles[0].speed", "> 0"),
+    ("vehicles.1.id", "v1", "vehicles[1].id", "duplicate id"),
+    ("vehicles.0.position", [1.0], "vehicles[0].position", "[x, y]"),
+    ("vehicles.0.position", [1.0, None], "vehicles[0].position[1]", "must be a number"),
+    ("vehicles.0.fails_at", -2.0, "vehicles[0].fails_at", ">= 0"),
+    ("vehicles.0.colour", "red", "vehicles[0]", "unknown field 'colour'"),
+    ("targets.0.alpha", 0.0, "targets[0].alpha", "> 0"),
+    ("targets.0.alpha", 1.5, "targets[0].alpha", "<= 1"),
+    ("targets.0.beta", 0.0, "targets[0].beta", "> 0"),
+    ("targets.0.size", -0.1, "targets[0].size", "> 0"),
+    ("targets.0.deadline", 0.0, "targets[0].deadline", "> 0"),
+    ("targets.0.reward", 0.0, "targets[0].reward", "> 0"),
+    ("targets.0.appears_at", -1.0, "targets[0].appears_at", ">= 0"),
+    ("targets.0.apears_at", 3.0, "targets[0]", "unknown field 'apears_at'"),
+    ("targets.0.capture", {"p_max": 2.0}, "targets[0].capture.p_max", "<= 1"),
+    ("targets.0.capture", {"p_min": 0.5, "p_max": 0.4}, "targets[0].capture.p_min",
+     "exceeds p_max"),
+    ("targets.0.capture", {"p_max": 0.4, "d_star": 1.0}, "targets[0].capture", "resolved p_min"),
+    ("capture.p_min", 1.5, "capture.p_min", "<= 1"),
+    ("capture.d_star", -1.0, "capture.d_star", ">= 0"),
+    ("capture.decay", 0.0, "capture.decay", "> 0"),
+    ("capture.pairs", [{"vehicles": ["v1", "v9"]}], "capture.pairs[0].vehicles[1]", "unknown vehicle"),
+    ("capture.pairs", [{"vehicles": ["v1", "v1"]}], "capture.pairs[0].vehicles", "twice"),
+    ("capture.pairs", [{"vehicles": ["v1", "v2"]}, {"vehicles": ["v2", "v1"]}],
+     "capture.pairs[1].vehicles", "already given"),
+    ("controller.commit_range", -0.3, "controller.commit_range", ">= 0"),
+    ("controller.formulation", "nope", "controller.formulation", "unknown formulation"),
+    ("extra", 1, "(top level)", "unknown field 'extra'"),
+]
+
+
+@pytest.mark.parametrize(("where", "value", "field", "words"), BAD,
+                         ids=[f"{b[0]}={b[1]!r}"[:40] for b in BAD])
+def test_bad_field_is_named(where: str, value: Any, field: str, words: str) -> None:
+    """Each malformed field raises ScenarioError naming the field path and the problem."""
+    doc = make_doc()
+    doc["capture"]["p_min"] = 0.5  # so that a target's p_max of 0.4 conflicts after merging
+    _set(doc, where, value)
+    with pytest.raises(ScenarioError) as err:
+        parse(doc)
+    assert err.value.field == field
+    assert words in err.value.problem
+
+
+@pytest.mark.parametrize("missing", ["format", "mission_time", "vehicles", "targets"])
+def test_missing_required_field(missing: str) -> None:
+    """A missing required field is named."""
+    doc = make_doc()
+    del doc[missing]
+    with pytest.raises(ScenarioError, match=f"{missing}: is required"):
+        parse(doc)
+
+
+def test_unreadable_and_invalid_files(tmp_path: Path) -> None:
+    """Unreadable, non-JSON and NaN-bearing files get one-line errors naming the file."""
+    with pytest.raises(ScenarioError, match="cannot read file"):
+        load_scenario(tmp_path / "nope.json")
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(ScenarioError, match=r"bad\.json: invalid JSON at line 1"):
+        load_scenario(bad)
+    nan = tmp_path / "nan.json"
+    nan.write_text(json.dumps(make_doc()).replace('"mission_time": 100.0', '"mission_time": NaN'))
+    with pytest.raises(ScenarioError, match="NaN is not a number"):
+        load_scenario(nan)
+    toml = tmp_path / "bad.toml"
+    toml.write_text("format = ")
+    with pytest.raises(ScenarioError, match="invalid TOML"):
+        load_scenario(toml)
+
+
+def test_capture_table_shape() -> None:
+    """The resolved capture table has one (M, M) block per target."""
+    sc = parse(make_doc())
+    assert sc.capture_table.p_max.shape == (1, 2, 2)
+    assert np.all(sc.capture_table.d_star == 2.0)
+
+
+def _set(doc: Any, where: str, value: Any) -> None:
+    keys = where.split(".")
+    node = doc
+    for key in keys[:-1]:
+        node = node[int(key)] if key.isdigit() else node.setdefault(key, {})
+    last = keys[-1]
+    if last.isdigit():
+        node[int(last)] = value
+    else:
+        node[last] = value
+
+
+def _to_toml(doc: dict[str, Any]) -> str:
+    """A minimal TOML writer for scenario documents (the test's own, to check the reader)."""
+    def val(v: Any) -> str:
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(float(v))
+        if isinstance(v, list):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{k} = {val(x)}" for k, x in v.items()) + "}"
+        raise TypeError(v)
+
+    lines = [f"{k} = {val(v)}" for k, v in doc.items() if not isinstance(v, (dict, list))]
+    for key in ("capture", "controller"):
+        lines.append(f"\n[{key}]")
+        for k, v in doc[key].items():
+            lines.append(f"{k} = {val(v)}")
+    for key in ("vehicles", "targets"):
+        for item in doc[key]:
+            lines.append(f"\n[[{key}]]")
+            for k, v in item.items():
+                lines.append(f"{k} = {val(v)}")
+    return "\n".join(lines) + "\n"
