@@ -51,30 +51,52 @@ def main(argv: list[str] | None = None) -> int:
             res = crh_opt.simulate(sc)
             walls.append(time.perf_counter() - t0)
             solves.append(res.solve_time_s)
-        rows.append({
-            "scenario": sc.name, "targets": len(sc.targets), "problems": res.problems_solved,
-            "reward": res.total_reward, "completion_time": res.completion_time,
-            "wall_s_median": statistics.median(walls), "solver_s_median": statistics.median(solves),
-        })
-        print(f"{sc.name:14} P_k {res.problems_solved:4d}  wall {rows[-1]['wall_s_median']:.3f} s"
-              f"  solver {rows[-1]['solver_s_median']:.3f} s  reward {res.total_reward:.3f}")
+        rows.append(
+            {
+                "scenario": sc.name,
+                "targets": len(sc.targets),
+                "problems": res.problems_solved,
+                "reward": res.total_reward,
+                "completion_time": res.completion_time,
+                "wall_s_median": statistics.median(walls),
+                "solver_s_median": statistics.median(solves),
+            }
+        )
+        print(
+            f"{sc.name:14} P_k {res.problems_solved:4d}  wall {rows[-1]['wall_s_median']:.3f} s"
+            f"  solver {rows[-1]['solver_s_median']:.3f} s  reward {res.total_reward:.3f}"
+        )
     fig4 = next(r for r in rows if r["scenario"] == "paper_fig4")
     met = fig4["wall_s_median"] < TARGET_S
-    print(f"paper_fig4 wall time {fig4['wall_s_median']:.3f} s (target < {TARGET_S} s): "
-          f"{'met' if met else 'NOT met'}")
-    doc = {"command": command, "python": platform.python_version(), "repeat": args.repeat,
-           "solver": "grid (default options)", "rows": rows,
-           "fig4_target_s": TARGET_S, "fig4_met": met}
+    print(
+        f"paper_fig4 wall time {fig4['wall_s_median']:.3f} s (target < {TARGET_S} s): "
+        f"{'met' if met else 'NOT met'}"
+    )
+    doc = {
+        "command": command,
+        "python": platform.python_version(),
+        "repeat": args.repeat,
+        "solver": "grid (default options)",
+        "rows": rows,
+        "fig4_target_s": TARGET_S,
+        "fig4_met": met,
+    }
     atomic_write_text(args.out + ".json", json.dumps(doc, indent=1) + "\n")
-    lines = [f"# Mission wall time, default solver\n\nCommand: `{command}`\n",
-             f"Median of {args.repeat} runs, in process, one core.\n",
-             "| scenario | targets | P_k solved | wall s | solver s | expected reward |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        f"# Mission wall time, default solver\n\nCommand: `{command}`\n",
+        f"Median of {args.repeat} runs, in process, one core.\n",
+        "| scenario | targets | P_k solved | wall s | solver s | expected reward |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['scenario']} | {r['targets']} | {r['problems']} | "
-                     f"{r['wall_s_median']:.3f} | {r['solver_s_median']:.3f} | {r['reward']:.3f} |")
-    lines.append(f"\n`paper_fig4`: {fig4['wall_s_median']:.3f} s against the < {TARGET_S} s "
-                 f"target: **{'met' if met else 'not met'}**.\n")
+        lines.append(
+            f"| {r['scenario']} | {r['targets']} | {r['problems']} | "
+            f"{r['wall_s_median']:.3f} | {r['solver_s_median']:.3f} | {r['reward']:.3f} |"
+        )
+    lines.append(
+        f"\n`paper_fig4`: {fig4['wall_s_median']:.3f} s against the < {TARGET_S} s "
+        f"target: **{'met' if met else 'not met'}**.\n"
+    )
     atomic_write_text(args.out + ".md", "\n".join(lines))
     return 0 if met else 1
 

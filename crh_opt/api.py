@@ -93,8 +93,14 @@ def expected_reward_terms(
     terms = evaluate_terms(x, sc.speeds, float(time), target_arrays(sc, tj, vi))
     return [
         TargetTerm(
-            target=int(tj[t.target]), lead=t.lead, helper=t.helper, tau=t.tau,
-            distance=t.distance, probability=t.probability, reward=t.reward, value=t.value,
+            target=int(tj[t.target]),
+            lead=t.lead,
+            helper=t.helper,
+            tau=t.tau,
+            distance=t.distance,
+            probability=t.probability,
+            reward=t.reward,
+            value=t.value,
         )
         for t in terms
     ]

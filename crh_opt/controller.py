@@ -19,7 +19,7 @@ import numpy as np
 from crh_opt.formulations import Formulation, get_formulation
 from crh_opt.problem import PkProblem, build_problem
 from crh_opt.scenario import Scenario
-from crh_opt.solving import SolveResult, Solver
+from crh_opt.solving import Solver, SolveResult
 from crh_opt.state import MissionState
 
 
@@ -154,7 +154,7 @@ def _safe_solve(solver: Solver, problem: PkProblem) -> SolveResult:
     started = time.perf_counter()
     try:
         return solver.solve(problem)
-    except Exception as exc:  # noqa: BLE001 - any solver fault is recorded, the mission goes on
+    except Exception as exc:
         return SolveResult(
             headings=np.array(problem.headings),
             objective=math.nan,

@@ -32,7 +32,18 @@ class ScenarioError(CrhError, ValueError):
         return f"{where}{what}{self.problem}"
 
     def with_source(self, source: str) -> ScenarioError:
-        """Return a copy of this error that names ``source`` as the file."""
+        """Return a copy of this error that names ``source`` as the file.
+
+        Parameters
+        ----------
+        source : str
+            The file name to report.
+
+        Returns
+        -------
+        ScenarioError
+            The same error, with the file named.
+        """
         return ScenarioError(self.field, self.problem, source)
 
 

@@ -78,4 +78,8 @@ def atomic_write_text(path: str | Path, text: str) -> None:
         Content.
     """
     data = text.encode("utf-8")
-    atomic_write(path, lambda fh: fh.write(data))
+
+    def write(fh: IO[bytes]) -> None:
+        fh.write(data)
+
+    atomic_write(path, write)

@@ -89,7 +89,9 @@ def evaluate_positions(
     numpy.ndarray
         J for each configuration, shape (B,) (a 0-d array for a single configuration).
     """
-    lead, helper, tau, dist, p, r = _terms(np.asarray(positions, dtype=float), speeds, time, targets)
+    _lead, _helper, _tau, _dist, p, r = _terms(
+        np.asarray(positions, dtype=float), speeds, time, targets
+    )
     return (r * p).sum(axis=-1)
 
 
@@ -114,7 +116,9 @@ def evaluate_terms(
     list of TargetTerm
         One entry per target, in the order of ``targets``.
     """
-    lead, helper, tau, dist, p, r = _terms(np.asarray(positions, dtype=float), speeds, time, targets)
+    lead, helper, tau, dist, p, r = _terms(
+        np.asarray(positions, dtype=float), speeds, time, targets
+    )
     m = np.asarray(positions).shape[-2]
     return [
         TargetTerm(

@@ -43,13 +43,25 @@ def trajectory_figure(scenario: Scenario, result: MissionResult) -> Figure:
         ax.plot(pts[0, 0], pts[0, 1], "o", color=line.get_color(), ms=6)
         if vid in result.failures:
             ax.plot(pts[-1, 0], pts[-1, 1], "x", color=line.get_color(), ms=9, mew=2)
-            ax.annotate(f"fails t={result.failures[vid]:.1f}", pts[-1], fontsize=7,
-                        xytext=(4, -10), textcoords="offset points")
+            ax.annotate(
+                f"fails t={result.failures[vid]:.1f}",
+                pts[-1],
+                fontsize=7,
+                xytext=(4, -10),
+                textcoords="offset points",
+            )
     captured = {c.target: c for c in result.captures}
     for t in scenario.targets:
         emerging = t.appears_at > 0
-        ax.plot(*t.position, marker="D" if emerging else "s", ms=7, mfc="none",
-                mec="tab:red" if emerging else "k", mew=1.5, ls="none")
+        ax.plot(
+            *t.position,
+            marker="D" if emerging else "s",
+            ms=7,
+            mfc="none",
+            mec="tab:red" if emerging else "k",
+            mew=1.5,
+            ls="none",
+        )
         label = f"{t.id} (R={t.reward:g})"
         if emerging:
             label += f"\nappears t={t.appears_at:g}"

@@ -109,8 +109,9 @@ class PkProblem:
         """
         u = np.atleast_2d(np.asarray(headings, dtype=float))
         self._evaluations[0] += u.shape[0]
-        value = evaluate_positions(self.project(u), self.speeds, self.time + self.horizon,
-                                   self.targets)
+        value = evaluate_positions(
+            self.project(u), self.speeds, self.time + self.horizon, self.targets
+        )
         if self.turn_weight:
             value = value - self.turn_weight * (1.0 - np.cos(u - self.headings)).sum(axis=-1)
         return np.asarray(value, dtype=float).reshape(u.shape[0])
@@ -143,8 +144,9 @@ class PkProblem:
         list of TargetTerm
             One per active target.
         """
-        return evaluate_terms(self.project(headings), self.speeds, self.time + self.horizon,
-                              self.targets)
+        return evaluate_terms(
+            self.project(headings), self.speeds, self.time + self.horizon, self.targets
+        )
 
     @property
     def evaluations(self) -> int:
@@ -227,8 +229,9 @@ def target_arrays(
     )
 
 
-def planning_horizon(positions: np.ndarray, speeds: np.ndarray, target_positions: np.ndarray
-                     ) -> float:
+def planning_horizon(
+    positions: np.ndarray, speeds: np.ndarray, target_positions: np.ndarray
+) -> float:
     """Planning horizon H_k by (11): the least travel time of any vehicle to any target point.
 
     Parameters

@@ -255,9 +255,7 @@ class MissionResult:
             f"formulation {self.formulation}",
             f"total expected reward {self.total_reward:.4f}"
             + (
-                f", realised {self.realized_reward:.4f}"
-                if self.realized_reward is not None
-                else ""
+                f", realised {self.realized_reward:.4f}" if self.realized_reward is not None else ""
             ),
             f"captures {len(self.captures)}/{len(self.targets)}, completion time "
             + ("-" if self.completion_time is None else f"{self.completion_time:.4f}")

@@ -61,7 +61,18 @@ class CaptureOverride:
     decay: float | None = None
 
     def get(self, name: str) -> float | None:
-        """Return the field ``name`` (one of `CAPTURE_FIELDS`)."""
+        """Return one field's value, or None when this level does not set it.
+
+        Parameters
+        ----------
+        name : str
+            One of `CAPTURE_FIELDS`.
+
+        Returns
+        -------
+        float or None
+            The value set at this level.
+        """
         value: float | None = getattr(self, name)
         return value
 
@@ -163,7 +174,19 @@ class Scenario:
         return _frozen(np.array([t.position for t in self.targets], dtype=float).reshape(-1, 2))
 
     def target_array(self, name: str) -> np.ndarray:
-        """One numeric target field (``reward``, ``deadline``, ...) as a read-only (N,) array."""
+        """One numeric target field as a read-only (N,) array.
+
+        Parameters
+        ----------
+        name : str
+            A numeric `Target` field: ``reward``, ``deadline``, ``alpha``, ``beta``, ``size``
+            or ``appears_at``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The field for every target, in file order.
+        """
         return _frozen(np.array([getattr(t, name) for t in self.targets], dtype=float))
 
     @cached_property
@@ -193,8 +216,12 @@ class Scenario:
         out["mission_time"] = self.mission_time
         out["vehicles"] = []
         for v in self.vehicles:
-            vd: dict[str, Any] = {"id": v.id, "position": list(v.position), "speed": v.speed,
-                                  "heading": v.heading}
+            vd: dict[str, Any] = {
+                "id": v.id,
+                "position": list(v.position),
+                "speed": v.speed,
+                "heading": v.heading,
+            }
             if v.fails_at is not None:
                 vd["fails_at"] = v.fails_at
             out["vehicles"].append(vd)
@@ -285,8 +312,9 @@ def load_scenario(path: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError("", f"invalid TOML ({exc})", source) from None
     except json.JSONDecodeError as exc:
-        raise ScenarioError("", f"invalid JSON at line {exc.lineno} column {exc.colno} ({exc.msg})",
-                            source) from None
+        raise ScenarioError(
+            "", f"invalid JSON at line {exc.lineno} column {exc.colno} ({exc.msg})", source
+        ) from None
     except ValueError as exc:
         raise ScenarioError("", str(exc), source) from None
     try:
@@ -437,7 +465,9 @@ def _override_values(d: Mapping[str, Any], path: str) -> CaptureOverride:
     if "decay" in d:
         values["decay"] = _number(d["decay"], f"{path}.decay", low=0.0, low_open=True)
     if "p_min" in values and "p_max" in values and values["p_min"] > values["p_max"]:
-        raise ScenarioError(f"{path}.p_min", f"{values['p_min']:g} exceeds p_max {values['p_max']:g}")
+        raise ScenarioError(
+            f"{path}.p_min", f"{values['p_min']:g} exceeds p_max {values['p_max']:g}"
+        )
     return CaptureOverride(**values)
 
 
@@ -574,5 +604,7 @@ def _unique(ids: Sequence[str], path: str) -> None:
     seen: dict[str, int] = {}
     for i, vid in enumerate(ids):
         if vid in seen:
-            raise ScenarioError(f"{path}[{i}].id", f"duplicate id {vid!r} (also {path}[{seen[vid]}])")
+            raise ScenarioError(
+                f"{path}[{i}].id", f"duplicate id {vid!r} (also {path}[{seen[vid]}])"
+            )
         seen[vid] = i

@@ -233,13 +233,13 @@ class _Mission:
         if not self.alive.any():
             return
         inside: dict[int, set[int]] = {}
-        for i, j in forced:
-            if self.alive[i] and self.active[j]:
-                inside.setdefault(j, set()).add(i)
+        for vehicle_index, target_index in forced:
+            if self.alive[vehicle_index] and self.active[target_index]:
+                inside.setdefault(target_index, set()).add(vehicle_index)
         dist = np.hypot(*(self.pos[:, None, :] - self.ypos[None, :, :]).transpose(2, 0, 1))
-        for i, j in np.argwhere(dist <= self.sizes[None, :]):
-            if self.alive[i] and self.active[j]:
-                inside.setdefault(int(j), set()).add(int(i))
+        for a, b in np.argwhere(dist <= self.sizes[None, :]):
+            if self.alive[a] and self.active[b]:
+                inside.setdefault(int(b), set()).add(int(a))
         for j in sorted(inside):
             self._capture(j, min(inside[j]), dist[:, j])
 

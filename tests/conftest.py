@@ -34,8 +34,15 @@ def make_doc(
         "targets": targets
         if targets is not None
         else [
-            {"id": "t1", "position": [10.0, 0.0], "reward": 50.0, "deadline": 30.0,
-             "alpha": 0.5, "beta": 0.1, "size": 0.1},
+            {
+                "id": "t1",
+                "position": [10.0, 0.0],
+                "reward": 50.0,
+                "deadline": 30.0,
+                "alpha": 0.5,
+                "beta": 0.1,
+                "size": 0.1,
+            },
         ],
         "capture": {"d_star": 2.0, "p_max": 1.0, "p_min": 0.0, "decay": 2.0},
     }
@@ -50,8 +57,15 @@ def make_scenario(**kwargs: Any) -> Scenario:
 
 def target(tid: str, x: float, y: float, **kw: Any) -> dict[str, Any]:
     """A target dict with the paper's usual parameters."""
-    d: dict[str, Any] = {"id": tid, "position": [x, y], "reward": 50.0, "deadline": 30.0,
-                         "alpha": 0.5, "beta": 0.1, "size": 0.1}
+    d: dict[str, Any] = {
+        "id": tid,
+        "position": [x, y],
+        "reward": 50.0,
+        "deadline": 30.0,
+        "alpha": 0.5,
+        "beta": 0.1,
+        "size": 0.1,
+    }
     d.update(kw)
     return d
 

@@ -18,8 +18,13 @@ FIG3 = str(SCENARIOS / "paper_fig3.json")
 
 def cli(*args: str) -> subprocess.CompletedProcess[str]:
     """Run ``python -m crh_opt ARGS`` and capture its output."""
-    return subprocess.run([sys.executable, "-m", "crh_opt", *args], capture_output=True,
-                          text=True, timeout=300, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "crh_opt", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
 
 
 def assert_clean_error(proc: subprocess.CompletedProcess[str], *words: str) -> None:
@@ -39,8 +44,17 @@ def test_simulate_json_contract(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(out.read_text())
     assert doc["format"] == "crh-result/1"
-    for key in ("scenario", "solver", "seed", "total_reward", "realized_reward",
-                "completion_time", "captures", "trajectory", "stats"):
+    for key in (
+        "scenario",
+        "solver",
+        "seed",
+        "total_reward",
+        "realized_reward",
+        "completion_time",
+        "captures",
+        "trajectory",
+        "stats",
+    ):
         assert key in doc
     assert doc["seed"] == 4 and doc["solver"]["name"] == "grid"
     assert doc["total_reward"] == pytest.approx(sum(c["reward"] for c in doc["captures"]))
@@ -55,8 +69,9 @@ def test_same_seed_byte_identical_json(tmp_path: Path) -> None:
     """Two runs with the same seed give byte-identical JSON once wall-clock fields are left out."""
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     for path in (a, b):
-        proc = cli("simulate", FIG3, "--json", "--no-timing", "--sample", "--seed", "9",
-                   "--out", str(path))
+        proc = cli(
+            "simulate", FIG3, "--json", "--no-timing", "--sample", "--seed", "9", "--out", str(path)
+        )
         assert proc.returncode == 0, proc.stderr
     assert a.read_bytes() == b.read_bytes()
     assert "elapsed_s" not in a.read_text()
@@ -77,8 +92,15 @@ def test_plan_and_evaluate_agree() -> None:
     proc = cli("plan", FIG3, "--json")
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
-    for key in ("horizon", "action_horizon", "headings", "objective", "evaluations",
-                "elapsed_s", "status"):
+    for key in (
+        "horizon",
+        "action_horizon",
+        "headings",
+        "objective",
+        "evaluations",
+        "elapsed_s",
+        "status",
+    ):
         assert key in doc
     sc = load_scenario(FIG3)
     u = np.array(doc["headings"])
@@ -110,8 +132,9 @@ def test_misuse_gets_one_line_errors(tmp_path: Path) -> None:
     assert_clean_error(cli("simulate", FIG3, "--solver-opt", "resolution=2"), ">= 4")
     assert_clean_error(cli("simulate", FIG3, "--solver-opt", "noequals"), "KEY=VALUE")
     assert_clean_error(cli("simulate", str(tmp_path / "missing.json")), "cannot read file")
-    assert_clean_error(cli("simulate", FIG3, "--out", str(tmp_path / "no" / "x.json")),
-                       "does not exist")
+    assert_clean_error(
+        cli("simulate", FIG3, "--out", str(tmp_path / "no" / "x.json")), "does not exist"
+    )
     assert_clean_error(cli("simulate", FIG3, "--plot", str(tmp_path / "x.gif")), ".png or .svg")
     assert_clean_error(cli("evaluate", FIG3, "--time", "1", "--positions", "1,2"), "expected 2")
     assert_clean_error(cli("frobnicate"), "invalid choice")

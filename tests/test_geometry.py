@@ -10,11 +10,15 @@ import pytest
 from crh_opt.geometry import first_entry_times
 
 
-def entry(start: tuple[float, float], vel: tuple[float, float], center: tuple[float, float],
-          r: float) -> float:
+def entry(
+    start: tuple[float, float], vel: tuple[float, float], center: tuple[float, float], r: float
+) -> float:
     """Entry time for one ray and one disk."""
-    return float(first_entry_times(np.array([start]), np.array([vel]), np.array([center]),
-                                   np.array([r]))[0, 0])
+    return float(
+        first_entry_times(np.array([start]), np.array([vel]), np.array([center]), np.array([r]))[
+            0, 0
+        ]
+    )
 
 
 def test_crossing() -> None:
@@ -50,8 +54,12 @@ def test_start_inside_or_on_boundary() -> None:
 
 def test_many_at_once() -> None:
     """Vectorised over vehicles x targets."""
-    out = first_entry_times(np.array([[0.0, 0.0], [0.0, 10.0]]), np.array([[1.0, 0.0], [0, -1.0]]),
-                            np.array([[5.0, 0.0], [0.0, 5.0]]), np.array([1.0, 0.5]))
+    out = first_entry_times(
+        np.array([[0.0, 0.0], [0.0, 10.0]]),
+        np.array([[1.0, 0.0], [0, -1.0]]),
+        np.array([[5.0, 0.0], [0.0, 5.0]]),
+        np.array([1.0, 0.5]),
+    )
     assert out[0, 0] == pytest.approx(4.0)
     assert out[0, 1] == math.inf
     assert out[1, 1] == pytest.approx(4.5)

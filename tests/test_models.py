@@ -14,9 +14,9 @@ from crh_opt.reward import reward
 @pytest.mark.parametrize(
     ("t", "expected"),
     [
-        (0.0, 50.0),                      # R_max at t = 0
+        (0.0, 50.0),  # R_max at t = 0
         (15.0, 50.0 * (1 - 0.5 * 15 / 30)),  # linear part: 37.5
-        (30.0, 25.0),                     # at the deadline: R_max (1 - alpha)
+        (30.0, 25.0),  # at the deadline: R_max (1 - alpha)
         (40.0, 25.0 * math.exp(-0.1 * 10)),  # exponential tail
     ],
 )
@@ -45,8 +45,8 @@ def test_reward_alpha_one_is_zero_after_deadline() -> None:
     [
         (0.0, 1.0),
         (1.999, 1.0),
-        (2.0, 1.0),                      # g(d*) = p_max
-        (2.5, math.exp(-2 * 0.5)),        # (12) with alpha = 2
+        (2.0, 1.0),  # g(d*) = p_max
+        (2.5, math.exp(-2 * 0.5)),  # (12) with alpha = 2
         (4.0, math.exp(-4.0)),
     ],
 )

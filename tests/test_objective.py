@@ -60,8 +60,10 @@ def test_j_sums_targets_and_skips_targets_not_yet_present() -> None:
 
 def test_j_single_vehicle_uses_p_min() -> None:
     """With one vehicle there is no helper: p = p_min."""
-    sc = make_scenario(vehicles=[vehicle("v1", 0, 0)],
-                       capture={"d_star": 2.0, "p_max": 1.0, "p_min": 0.25, "decay": 2.0})
+    sc = make_scenario(
+        vehicles=[vehicle("v1", 0, 0)],
+        capture={"d_star": 2.0, "p_max": 1.0, "p_min": 0.25, "decay": 2.0},
+    )
     (term,) = expected_reward_terms(sc, 0.0, [[6.0, 0.0]])
     assert term.helper is None
     assert term.probability == 0.25
@@ -73,21 +75,29 @@ def test_capture_parameter_precedence() -> None:
     sc = make_scenario(
         vehicles=[vehicle("v1", 0, 0), vehicle("v2", 0, 4), vehicle("v3", 0, 8)],
         targets=[target("a", 10, 0, capture={"d_star": 3.0, "p_max": 0.8}), target("b", 20, 0)],
-        capture={"d_star": 2.0, "p_max": 1.0, "p_min": 0.1, "decay": 2.0,
-                 "pairs": [{"vehicles": ["v3", "v1"], "p_max": 0.5}]},
+        capture={
+            "d_star": 2.0,
+            "p_max": 1.0,
+            "p_min": 0.1,
+            "decay": 2.0,
+            "pairs": [{"vehicles": ["v3", "v1"], "p_max": 0.5}],
+        },
     )
     t = sc.capture_table
-    assert t.d_star[0, 0, 1] == 3.0 and t.p_max[0, 0, 1] == 0.8   # target override
-    assert t.p_max[0, 0, 2] == t.p_max[0, 2, 0] == 0.5           # pair beats target
-    assert t.d_star[0, 0, 2] == 3.0                               # field falls through
-    assert t.p_max[1, 0, 1] == 1.0 and t.p_min[1, 1, 2] == 0.1    # global
+    assert t.d_star[0, 0, 1] == 3.0 and t.p_max[0, 0, 1] == 0.8  # target override
+    assert t.p_max[0, 0, 2] == t.p_max[0, 2, 0] == 0.5  # pair beats target
+    assert t.d_star[0, 0, 2] == 3.0  # field falls through
+    assert t.p_max[1, 0, 1] == 1.0 and t.p_min[1, 1, 2] == 0.1  # global
     assert t.p_max[1, 2, 0] == 0.5
 
 
 def test_planning_horizon_11() -> None:
     """H_k is the least travel time of any vehicle to any target point."""
-    h = planning_horizon(np.array([[0.0, 0.0], [5.0, 5.0]]), np.array([1.0, 2.0]),
-                         np.array([[3.0, 4.0], [5.0, 11.0]]))
+    h = planning_horizon(
+        np.array([[0.0, 0.0], [5.0, 5.0]]),
+        np.array([1.0, 2.0]),
+        np.array([[3.0, 4.0], [5.0, 11.0]]),
+    )
     assert h == pytest.approx(min(5.0, math.hypot(2, 1) / 2.0, 6.0 / 2.0))
 
 
@@ -124,7 +134,7 @@ def test_boundary_timing_and_turn_cost() -> None:
     assert base is not None and edge is not None and turn is not None
     u = np.array([0.6, -0.3])
     (tb,), (te,) = base.terms(u), edge.terms(u)
-    assert te.tau == pytest.approx(tb.tau - 0.5)            # speed 1: s_j / V earlier
+    assert te.tau == pytest.approx(tb.tau - 0.5)  # speed 1: s_j / V earlier
     assert te.distance == pytest.approx(tb.distance + 0.5)  # helper has 0.5 less time
     assert turn.objective(u) == pytest.approx(
         base.objective(u) - 3.0 * ((1 - math.cos(0.6)) + (1 - math.cos(-0.3)))

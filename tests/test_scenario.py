@@ -71,24 +71,38 @@ BAD: list[tuple[str, Any, str, str]] = [
     ("targets.0.appears_at", -1.0, "targets[0].appears_at", ">= 0"),
     ("targets.0.apears_at", 3.0, "targets[0]", "unknown field 'apears_at'"),
     ("targets.0.capture", {"p_max": 2.0}, "targets[0].capture.p_max", "<= 1"),
-    ("targets.0.capture", {"p_min": 0.5, "p_max": 0.4}, "targets[0].capture.p_min",
-     "exceeds p_max"),
+    (
+        "targets.0.capture",
+        {"p_min": 0.5, "p_max": 0.4},
+        "targets[0].capture.p_min",
+        "exceeds p_max",
+    ),
     ("targets.0.capture", {"p_max": 0.4, "d_star": 1.0}, "targets[0].capture", "resolved p_min"),
     ("capture.p_min", 1.5, "capture.p_min", "<= 1"),
     ("capture.d_star", -1.0, "capture.d_star", ">= 0"),
     ("capture.decay", 0.0, "capture.decay", "> 0"),
-    ("capture.pairs", [{"vehicles": ["v1", "v9"]}], "capture.pairs[0].vehicles[1]", "unknown vehicle"),
+    (
+        "capture.pairs",
+        [{"vehicles": ["v1", "v9"]}],
+        "capture.pairs[0].vehicles[1]",
+        "unknown vehicle",
+    ),
     ("capture.pairs", [{"vehicles": ["v1", "v1"]}], "capture.pairs[0].vehicles", "twice"),
-    ("capture.pairs", [{"vehicles": ["v1", "v2"]}, {"vehicles": ["v2", "v1"]}],
-     "capture.pairs[1].vehicles", "already given"),
+    (
+        "capture.pairs",
+        [{"vehicles": ["v1", "v2"]}, {"vehicles": ["v2", "v1"]}],
+        "capture.pairs[1].vehicles",
+        "already given",
+    ),
     ("controller.commit_range", -0.3, "controller.commit_range", ">= 0"),
     ("controller.formulation", "nope", "controller.formulation", "unknown formulation"),
     ("extra", 1, "(top level)", "unknown field 'extra'"),
 ]
 
 
-@pytest.mark.parametrize(("where", "value", "field", "words"), BAD,
-                         ids=[f"{b[0]}={b[1]!r}"[:40] for b in BAD])
+@pytest.mark.parametrize(
+    ("where", "value", "field", "words"), BAD, ids=[f"{b[0]}={b[1]!r}"[:40] for b in BAD]
+)
 def test_bad_field_is_named(where: str, value: Any, field: str, words: str) -> None:
     """Each malformed field raises ScenarioError naming the field path and the problem."""
     doc = make_doc()
@@ -148,6 +162,7 @@ def _set(doc: Any, where: str, value: Any) -> None:
 
 def _to_toml(doc: dict[str, Any]) -> str:
     """A minimal TOML writer for scenario documents (the test's own, to check the reader)."""
+
     def val(v: Any) -> str:
         if isinstance(v, str):
             return json.dumps(v)

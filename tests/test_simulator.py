@@ -120,8 +120,8 @@ def test_idle_until_first_target_appears() -> None:
     res = simulate(sc)
     first = res.steps[0]
     assert first.horizon is None and first.status == "idle" and first.applied == 5.0
-    assert res.positions[1][0] == pytest.approx((0.0, 5.0))   # flew north at speed 1
-    assert res.positions[1][1] == pytest.approx((5.0, 4.0))   # heading 0: east
+    assert res.positions[1][0] == pytest.approx((0.0, 5.0))  # flew north at speed 1
+    assert res.positions[1][1] == pytest.approx((5.0, 4.0))  # heading 0: east
     assert res.all_visited
 
 
@@ -143,9 +143,7 @@ def test_sampling_draws_success_and_realised_reward() -> None:
     b = simulate(sc, sample=True, seed=11)
     assert [c.success for c in a.captures] == [c.success for c in b.captures]
     assert all(c.success is not None for c in a.captures)
-    assert a.realized_reward == pytest.approx(
-        sum(c.target_reward for c in a.captures if c.success)
-    )
+    assert a.realized_reward == pytest.approx(sum(c.target_reward for c in a.captures if c.success))
     assert simulate(sc).realized_reward is None
 
 

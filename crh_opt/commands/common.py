@@ -30,12 +30,22 @@ def add_solver(parser: argparse.ArgumentParser) -> None:
     """
     from solvers import SOLVERS
 
-    parser.add_argument("--solver", default="grid", choices=list(SOLVERS),
-                        help="P_k solver (default: grid)")
-    parser.add_argument("--solver-opt", action="append", default=[], metavar="KEY=VALUE",
-                        help="solver option, repeatable (see `crh-opt list`)")
-    parser.add_argument("--formulation", choices=list(FORMULATIONS), default=None,
-                        help="CRH formulation (default: the scenario's, else paper)")
+    parser.add_argument(
+        "--solver", default="grid", choices=list(SOLVERS), help="P_k solver (default: grid)"
+    )
+    parser.add_argument(
+        "--solver-opt",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="solver option, repeatable (see `crh-opt list`)",
+    )
+    parser.add_argument(
+        "--formulation",
+        choices=list(FORMULATIONS),
+        default=None,
+        help="CRH formulation (default: the scenario's, else paper)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="the run's one seed (default 0)")
 
 

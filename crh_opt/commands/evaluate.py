@@ -18,10 +18,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
         The subcommand's parser.
     """
     add_scenario(parser)
-    parser.add_argument("--time", type=float, required=True,
-                        help="the instant the positions refer to")
-    parser.add_argument("--positions", required=True, metavar='"x1,y1 x2,y2 ..."',
-                        help="one x,y per vehicle, in file order")
+    parser.add_argument(
+        "--time", type=float, required=True, help="the instant the positions refer to"
+    )
+    parser.add_argument(
+        "--positions",
+        required=True,
+        metavar='"x1,y1 x2,y2 ..."',
+        help="one x,y per vehicle, in file order",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -53,8 +58,9 @@ def parse_positions(text: str, count: int) -> list[tuple[float, float]]:
             raise OptionError(f"--positions: {item!r} is not finite")
         points.append((x, y))
     if len(points) != count:
-        raise OptionError(f"--positions: expected {count} points (one per vehicle), got "
-                          f"{len(points)}")
+        raise OptionError(
+            f"--positions: expected {count} points (one per vehicle), got {len(points)}"
+        )
     return points
 
 
@@ -94,8 +100,18 @@ def run(args: argparse.Namespace) -> int:
     ]
     total = math.fsum(t.value for t in terms)
     if args.json:
-        emit(dumps({"format": "crh-evaluate/1", "scenario": sc.name, "time": args.time,
-                    "J": total, "terms": rows}), None)
+        emit(
+            dumps(
+                {
+                    "format": "crh-evaluate/1",
+                    "scenario": sc.name,
+                    "time": args.time,
+                    "J": total,
+                    "terms": rows,
+                }
+            ),
+            None,
+        )
     else:
         lines = [f"J = {total:.6f} at t = {args.time:g}"]
         for r in rows:

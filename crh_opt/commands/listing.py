@@ -35,9 +35,7 @@ def run(args: argparse.Namespace) -> int:
 
     lines = ["solvers (--solver NAME --solver-opt KEY=VALUE):"]
     for name, spec in SOLVERS.items():
-        opts = ", ".join(
-            f"{f.name}={f.default}" for f in dataclasses.fields(spec.options)
-        )
+        opts = ", ".join(f"{f.name}={f.default}" for f in dataclasses.fields(spec.options))
         lines.append(f"  {name:<12} {spec.summary}; options: {opts or 'none'}")
     lines.append("formulations (--formulation NAME):")
     for name, form in FORMULATIONS.items():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import Any
 
 from crh_opt.commands.common import add_scenario, add_solver, scenario, solver_options
 
@@ -39,9 +40,14 @@ def run(args: argparse.Namespace) -> int:
 
     sc = scenario(args)
     problem, result = plan(sc, args.solver, solver_options(args), args.formulation, args.seed)
+    doc: dict[str, Any]
     if problem is None or result is None:
-        doc = {"format": "crh-plan/1", "scenario": sc.name, "status": "idle",
-               "reason": "no vehicle alive or no target present at t = 0"}
+        doc = {
+            "format": "crh-plan/1",
+            "scenario": sc.name,
+            "status": "idle",
+            "reason": "no vehicle alive or no target present at t = 0",
+        }
     else:
         doc = {
             "format": "crh-plan/1",

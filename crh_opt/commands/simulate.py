@@ -17,14 +17,21 @@ def configure(parser: argparse.ArgumentParser) -> None:
     """
     add_scenario(parser)
     add_solver(parser)
-    parser.add_argument("--sample", action="store_true",
-                        help="also draw each capture's success and report the realised reward")
+    parser.add_argument(
+        "--sample",
+        action="store_true",
+        help="also draw each capture's success and report the realised reward",
+    )
     parser.add_argument("--json", action="store_true", help="print the crh-result/1 JSON")
-    parser.add_argument("--out", metavar="FILE",
-                        help="write the output to FILE instead of stdout (atomically)")
+    parser.add_argument(
+        "--out", metavar="FILE", help="write the output to FILE instead of stdout (atomically)"
+    )
     parser.add_argument("--plot", metavar="FILE", help="trajectory figure (.png or .svg)")
-    parser.add_argument("--no-timing", action="store_true",
-                        help="leave wall-clock fields out of the JSON (byte-identical reruns)")
+    parser.add_argument(
+        "--no-timing",
+        action="store_true",
+        help="leave wall-clock fields out of the JSON (byte-identical reruns)",
+    )
     parser.add_argument("--max-steps", type=int, default=100_000, help="cap on control steps")
 
 
