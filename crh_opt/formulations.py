@@ -8,6 +8,7 @@ the capture timed at the lead's arrival at y_j, H_k by (11), h_k by (13).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Literal
 
@@ -30,8 +31,19 @@ class Formulation:
     turn_weight : float
         Direction-change cost, in reward units per unit of ``1 - cos`` of each vehicle's heading
         change (reference [10] of the paper); 0 disables it.
+    strategy : {"straight", "wait"}
+        What J assumes after t_k + H_k: both vehicles fly straight at the target and the capture
+        happens on the lead's arrival (the paper), or the lead may wait at the target until the
+        helper is within d* (the paper's suggested future work), whichever scores more.
     action_fraction : float
         h_k = action_fraction * H_k when H_k >= r, else H_k: (13) uses 1/2.
+    lookahead : bool
+        Score the best first target plus the continuation value of the rest
+        (`crh_opt.continuation`) instead of the paper's sum over targets.
+    lookahead_exact : int
+        Targets the continuation enumerates visiting orders over (nearest first).
+    discount : float
+        Weight of the continuation value in the lookahead objective.
     min_step : float
         Smallest action horizon the controller applies (time units). With (11) and (13) the step is
         already at least ``min(r / 2, s_min / V_max)`` away from targets; this floor guarantees
@@ -42,7 +54,11 @@ class Formulation:
     description: str
     capture_timing: Literal["center", "boundary"] = "center"
     turn_weight: float = 0.0
+    strategy: Literal["straight", "wait"] = "straight"
     action_fraction: float = 0.5
+    lookahead: bool = False
+    lookahead_exact: int = 5
+    discount: float = 1.0
     min_step: float = 1e-6
 
     def __post_init__(self) -> None:
@@ -51,10 +67,19 @@ class Formulation:
                 f"formulation {self.name}: capture_timing must be 'center' or 'boundary', "
                 f"got {self.capture_timing!r}"
             )
+        if self.strategy not in ("straight", "wait"):
+            raise OptionError(
+                f"formulation {self.name}: strategy must be 'straight' or 'wait', "
+                f"got {self.strategy!r}"
+            )
         if not self.turn_weight >= 0.0:
             raise OptionError(f"formulation {self.name}: turn_weight must be >= 0")
         if not 0.0 < self.action_fraction <= 1.0:
             raise OptionError(f"formulation {self.name}: action_fraction must be in (0, 1]")
+        if not 1 <= self.lookahead_exact <= 7:
+            raise OptionError(f"formulation {self.name}: lookahead_exact must be in [1, 7]")
+        if not 0.0 <= self.discount <= 1.0:
+            raise OptionError(f"formulation {self.name}: discount must be in [0, 1]")
         if not self.min_step > 0.0:
             raise OptionError(f"formulation {self.name}: min_step must be > 0")
 
@@ -87,7 +112,32 @@ FORMULATIONS: dict[str, Formulation] = {
         "Paper rules, but J times the capture at the disk boundary, as the simulator does.",
         capture_timing="boundary",
     ),
+    "turn-cost": Formulation(
+        "turn-cost",
+        "Consistent J minus a direction-change cost of 1 per unit of (1 - cos) (ref. [10]).",
+        capture_timing="boundary",
+        turn_weight=1.0,
+    ),
+    "wait": Formulation(
+        "wait",
+        "Consistent J where the lead may wait at the target for the helper (Sec. II-B).",
+        capture_timing="boundary",
+        strategy="wait",
+    ),
+    "lookahead": Formulation(
+        "lookahead",
+        "Best first target plus the value of visiting the rest afterwards; boundary timing.",
+        capture_timing="boundary",
+        lookahead=True,
+    ),
 }
+# The toolkit's best formulation, chosen by measurement (reports/formulations.md).
+FORMULATIONS["recommended"] = dataclasses.replace(
+    FORMULATIONS["lookahead"],
+    name="recommended",
+    description="The toolkit's best measured formulation: currently `lookahead` "
+    "(see reports/formulations.md).",
+)
 
 
 def get_formulation(name: str) -> Formulation:

@@ -28,6 +28,41 @@ from crh_opt.reward import reward
 
 
 @dataclass(frozen=True)
+class Continuation:
+    """Value of what remains after a first capture, for the ``lookahead`` formulations.
+
+    ``values[j, k]`` is the reward the pair can still collect from the other targets when it
+    is together at target j at time ``times[k]`` (see `crh_opt.continuation`); J then scores
+    the best first target: ``max_j (J_j + discount * V_j(t_j))`` with t_j the instant the helper
+    reaches y_j, instead of the paper's sum over all targets.
+    """
+
+    times: np.ndarray
+    values: np.ndarray
+    discount: float = 1.0
+
+    def at(self, t: np.ndarray) -> np.ndarray:
+        """Interpolate V_j linearly at times ``t`` of shape (..., N) (one time per target).
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Query times, last axis over the N targets.
+
+        Returns
+        -------
+        numpy.ndarray
+            V_j(t), same shape; clamped to the ends of the time grid.
+        """
+        grid = self.times
+        q = np.clip(t, grid[0], grid[-1])
+        k = np.clip(np.searchsorted(grid, q, side="right") - 1, 0, grid.size - 2)
+        w = (q - grid[k]) / (grid[k + 1] - grid[k])
+        j = np.arange(self.values.shape[0])
+        return self.values[j, k] * (1.0 - w) + self.values[j, k + 1] * w
+
+
+@dataclass(frozen=True)
 class TargetArrays:
     """Per-target data for batch evaluation of J: every array has leading axis N.
 
@@ -47,6 +82,8 @@ class TargetArrays:
     p_min: np.ndarray
     decay: np.ndarray
     single_p_min: np.ndarray
+    continuation: Continuation | None = None
+    wait: bool = False
 
     @property
     def count(self) -> int:
@@ -89,10 +126,17 @@ def evaluate_positions(
     numpy.ndarray
         J for each configuration, shape (B,) (a 0-d array for a single configuration).
     """
-    _lead, _helper, _tau, _dist, p, r = _terms(
+    _lead, helper, tau, dist, p, r = _terms(
         np.asarray(positions, dtype=float), speeds, time, targets
     )
-    return (r * p).sum(axis=-1)
+    if targets.continuation is None:
+        return (r * p).sum(axis=-1)
+    # Lookahead: the pair first takes one target, then is together there when the helper
+    # arrives; the best first target counts, not the sum of every target's term.
+    speeds = np.asarray(speeds, dtype=float)
+    together = tau + np.where(np.isfinite(dist), dist, 0.0) / speeds[helper]
+    cont = targets.continuation
+    return (r * p + cont.discount * cont.at(together)).max(axis=-1, initial=0.0)
 
 
 def evaluate_terms(
@@ -169,7 +213,43 @@ def _terms(
             targets.p_min[j, lead, helper],
             targets.decay[j, lead, helper],
         )
+        if targets.wait:
+            tau, helper_dist, p, r = _waited(targets, time, lead_travel, d_help,
+                                             speeds[helper], lead, helper, tau, helper_dist, p, r)
     else:
         helper_dist = np.full_like(tau, np.inf)
         p = np.broadcast_to(targets.single_p_min, tau.shape)
     return lead, helper, tau, helper_dist, p, r
+
+
+def _waited(
+    targets: TargetArrays,
+    time: float,
+    lead_travel: np.ndarray,
+    d_help: np.ndarray,
+    v_help: np.ndarray,
+    lead: np.ndarray,
+    helper: np.ndarray,
+    tau: np.ndarray,
+    helper_dist: np.ndarray,
+    p: np.ndarray,
+    r: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The waiting strategy: the lead may loiter at the disk until the helper is within d*.
+
+    The capture then happens when the helper reaches d* (or when the lead arrives, if later),
+    with p = p_max; the lead waits only when that beats capturing on arrival.
+    """
+    j = np.arange(targets.count)
+    d_star = targets.d_star[j, lead, helper]
+    p_max = targets.p_max[j, lead, helper]
+    wait_travel = np.maximum(np.maximum(d_help - d_star, 0.0) / v_help, lead_travel)
+    tau_w = time + wait_travel
+    r_w = reward(tau_w, targets.r_max, targets.deadline, targets.alpha, targets.beta)
+    better = r_w * p_max > r * p
+    return (
+        np.where(better, tau_w, tau),
+        np.where(better, np.minimum(d_star, helper_dist), helper_dist),
+        np.where(better, p_max, p),
+        np.where(better, r_w, r),
+    )

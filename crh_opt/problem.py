@@ -7,10 +7,12 @@ in file order (``vehicle_index`` maps them back to the scenario).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from crh_opt.continuation import continuation
 from crh_opt.formulations import Formulation
 from crh_opt.objective import TargetArrays, TargetTerm, evaluate_positions, evaluate_terms
 from crh_opt.scenario import Scenario
@@ -280,7 +282,13 @@ def build_problem(
     positions = np.array(state.positions[vi], dtype=float)
     speeds = np.array(scenario.speeds[vi], dtype=float)
     targets = target_arrays(scenario, tj, vi, formulation.capture_timing)
+    if formulation.strategy == "wait":
+        targets = dataclasses.replace(targets, wait=True)
     horizon = planning_horizon(positions, speeds, targets.positions)
+    if formulation.lookahead:
+        cont = continuation(targets, positions, speeds, state.time + horizon, speeds * horizon,
+                            exact=formulation.lookahead_exact, discount=formulation.discount)
+        targets = dataclasses.replace(targets, continuation=cont)
     return PkProblem(
         time=float(state.time),
         horizon=horizon,

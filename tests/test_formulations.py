@@ -1,0 +1,123 @@
+"""Formulations: each variant of J does what its docstring says, on hand-checkable cases."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from conftest import make_scenario, target, vehicle
+
+from crh_opt.api import initial_state
+from crh_opt.continuation import continuation, pair_p_max
+from crh_opt.errors import OptionError
+from crh_opt.formulations import FORMULATIONS, Formulation
+from crh_opt.problem import build_problem
+from crh_opt.reward import reward
+
+
+def _problem(sc, name):  # type: ignore[no-untyped-def]
+    problem = build_problem(sc, initial_state(sc), FORMULATIONS[name], 0.3)
+    assert problem is not None
+    return problem
+
+
+def test_paper_is_registered_and_default() -> None:
+    """`paper` exists, is the scenario default and uses the paper's rules."""
+    paper = FORMULATIONS["paper"]
+    assert (paper.capture_timing, paper.turn_weight, paper.lookahead, paper.strategy) == (
+        "center", 0.0, False, "straight")
+    assert make_scenario().controller.formulation == "paper"
+    assert "recommended" in FORMULATIONS
+
+
+def test_lookahead_with_one_target_is_consistent_j() -> None:
+    """With a single target there is nothing after it: lookahead J equals consistent J."""
+    sc = make_scenario()
+    u = np.random.default_rng(2).uniform(-np.pi, np.pi, size=(64, 2))
+    assert np.allclose(_problem(sc, "lookahead").objective_batch(u),
+                       _problem(sc, "consistent").objective_batch(u), rtol=1e-13)
+
+
+def test_lookahead_scores_best_first_target_plus_continuation() -> None:
+    """J = max_j (J_j + V_j(t_j)); V_j is the best order of the rest, visited together."""
+    sc = make_scenario(targets=[target("a", 10, 0), target("b", 10, 10), target("c", 0, 20)])
+    look = _problem(sc, "lookahead")
+    cons = _problem(sc, "consistent")
+    u = np.array([0.1, -0.2])
+    terms = cons.terms(u)
+    cont = look.targets.continuation
+    assert cont is not None
+    h = look.speeds
+    together = np.array([t.tau + t.distance / h[t.helper] for t in terms])
+    expected = max(t.value + v for t, v in zip(terms, cont.at(together), strict=True))
+    assert look.objective(u) == pytest.approx(expected, rel=1e-12)
+    # V_a at time t: best of a->b->c and a->c->b, entering disks at their boundary, speed 1.
+    t0 = 30.0
+    legs_bc = [10 - 0.1, np.hypot(10, 10) - 0.1]
+    legs_cb = [np.hypot(10, 20) - 0.1, np.hypot(10, 10) - 0.1]
+    def value(legs: list[float]) -> float:
+        return float(sum(reward(t, 50, 30, 0.5, 0.1) for t in t0 + np.cumsum(legs)))
+
+    va = max(value(legs_bc), value(legs_cb))
+    k = np.searchsorted(cont.times, t0)
+    grid_t = cont.times[k]
+    exact_at_grid = max(
+        float(sum(reward(grid_t + c, 50, 30, 0.5, 0.1) for c in np.cumsum(legs_bc))),
+        float(sum(reward(grid_t + c, 50, 30, 0.5, 0.1) for c in np.cumsum(legs_cb))))
+    assert cont.values[0, k] == pytest.approx(exact_at_grid, rel=1e-12)
+    assert cont.at(np.array([t0, t0, t0]))[0] == pytest.approx(va, rel=1e-3)
+
+
+def test_pair_p_max_and_single_vehicle() -> None:
+    """The continuation uses each target's best pair p_max; with one vehicle, p_min."""
+    sc = make_scenario(
+        vehicles=[vehicle("v1", 0, 0), vehicle("v2", 0, 4), vehicle("v3", 4, 0)],
+        capture={"d_star": 2.0, "p_max": 0.6, "p_min": 0.1, "decay": 2.0,
+                 "pairs": [{"vehicles": ["v2", "v3"], "p_max": 0.9}]},
+    )
+    assert pair_p_max(_problem(sc, "lookahead").targets) == pytest.approx([0.9])
+    solo = make_scenario(vehicles=[vehicle("v1", 0, 0)],
+                         capture={"d_star": 2.0, "p_max": 0.6, "p_min": 0.1, "decay": 2.0})
+    assert pair_p_max(_problem(solo, "lookahead").targets) == pytest.approx([0.1])
+
+
+def test_wait_never_scores_below_straight() -> None:
+    """The waiting strategy takes the better of capturing on arrival and waiting for p_max."""
+    sc = make_scenario(targets=[target("a", 10, 0), target("b", 0, 15)])
+    u = np.random.default_rng(5).uniform(-np.pi, np.pi, size=(200, 2))
+    wait = _problem(sc, "wait").objective_batch(u)
+    straight = _problem(sc, "consistent").objective_batch(u)
+    assert np.all(wait >= straight - 1e-12)
+    assert np.any(wait > straight + 1e-6)
+
+
+def test_wait_known_answer() -> None:
+    """Helper 5 from the target, lead 1: waiting 3 s for the helper to reach d* = 2 pays."""
+    sc = make_scenario(vehicles=[vehicle("v1", 0, 0), vehicle("v2", 0, 0)],
+                       targets=[target("a", 10, 0, size=1e-9)])
+    p = build_problem(sc, initial_state(sc), dataclasses.replace(
+        FORMULATIONS["wait"], capture_timing="center"), 0.3)
+    assert p is not None
+    (term,) = p.terms(np.array([0.0, np.pi]))  # lead ends at 10-0, helper at -10 (20 away)
+    # lead arrives at T = 10 exactly; helper needs (20 - 2) / 1 = 18 s to reach d*.
+    straight = reward(10.0, 50, 30, 0.5, 0.1) * np.exp(-2 * (20 - 2))
+    waited = reward(28.0, 50, 30, 0.5, 0.1)
+    assert term.value == pytest.approx(max(straight, waited))
+    assert term.tau == pytest.approx(28.0)
+
+
+def test_continuation_exact_limit_and_validation() -> None:
+    """Options are validated; `exact` caps the enumerated targets."""
+    with pytest.raises(OptionError, match="lookahead_exact"):
+        Formulation("x", "x", lookahead_exact=0)
+    with pytest.raises(OptionError, match="discount"):
+        Formulation("x", "x", discount=1.5)
+    with pytest.raises(OptionError, match="strategy"):
+        Formulation("x", "x", strategy="hover")  # type: ignore[arg-type]
+    sc = make_scenario(targets=[target(f"t{k}", 3 * k, 5) for k in range(5)])
+    p = _problem(sc, "consistent")
+    few = continuation(p.targets, p.positions, p.speeds, p.horizon, p.reach, exact=1)
+    many = continuation(p.targets, p.positions, p.speeds, p.horizon, p.reach, exact=4)
+    assert np.all(many.values >= few.values - 1e-12)
+    assert np.any(many.values > few.values + 1e-9)
