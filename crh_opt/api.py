@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from crh_opt.controller import CRHController
+from crh_opt.errors import OptionError
 from crh_opt.formulations import get_formulation
 from crh_opt.objective import TargetTerm, evaluate_positions, evaluate_terms
 from crh_opt.problem import PkProblem, build_problem, target_arrays
@@ -169,6 +170,59 @@ def plan(
         return None, None
     solver_rng, _ = _rngs(seed)
     return problem, make_solver(solver, solver_options, solver_rng).solve(problem)
+
+
+POLICIES = ("crh", "assignment")
+
+
+def simulate_policy(
+    scenario: Scenario | str | Path,
+    policy: str = "crh",
+    solver: str = DEFAULT_SOLVER,
+    solver_options: Mapping[str, Any] | None = None,
+    formulation: str | None = None,
+    seed: int | None = 0,
+    sample: bool = False,
+    max_steps: int = 100_000,
+) -> MissionResult:
+    """Simulate a mission under a named policy: ``crh`` (`simulate`) or ``assignment``.
+
+    Parameters
+    ----------
+    scenario : Scenario or path
+        The mission.
+    policy : str
+        ``crh``: the CRH controller; ``assignment``: the explicit-assignment baseline of
+        `bounds.policy` (at each event, fly the best visiting sequence of the step model).
+    solver : str
+        P_k solver for ``crh``.
+    solver_options : Mapping, optional
+        Its options.
+    formulation : str, optional
+        Formulation for ``crh``.
+    seed : int, optional
+        The one seed.
+    sample : bool
+        Draw capture outcomes.
+    max_steps : int
+        Cap on control steps.
+
+    Returns
+    -------
+    MissionResult
+        The mission's outcome.
+    """
+    if policy == "crh":
+        return simulate(scenario, solver, solver_options, formulation, seed, sample, max_steps)
+    if policy != "assignment":
+        raise OptionError(f"unknown policy {policy!r} (choose from {', '.join(POLICIES)})")
+    from bounds.policy import AssignmentPolicy
+
+    sc = _as_scenario(scenario)
+    _, sample_rng = _rngs(seed)
+    return run_mission(sc, AssignmentPolicy(sc), rng=sample_rng, sample=sample,
+                       max_steps=max_steps, solver_info={"name": "assignment"},
+                       formulation="-", seed=seed)
 
 
 def simulate(

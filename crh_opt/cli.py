@@ -26,6 +26,8 @@ COMMANDS: dict[str, str] = {
     "evaluate": "crh_opt.commands.evaluate",
     "validate": "crh_opt.commands.validate",
     "list": "crh_opt.commands.listing",
+    "sweep": "crh_opt.commands.sweep",
+    "sweep-report": "crh_opt.commands.sweep_report",
 }
 
 

@@ -1,0 +1,191 @@
+"""Summaries of sweep rows: per (family, solver, formulation, policy) group, Markdown/JSON/plots.
+
+Every number in a summary is computed from the JSONL rows passed in (tests check that), so a
+report can always be regenerated from its sweep file with ``crh-opt sweep-report``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from crh_opt.fileio import atomic_write, atomic_write_text
+
+GROUP_KEYS = ("family", "solver", "formulation", "policy")
+
+
+def _finite(values: Sequence[Any]) -> list[float]:
+    return [float(v) for v in values if v is not None and math.isfinite(float(v))]
+
+
+def _stats(values: Sequence[Any]) -> dict[str, float | None]:
+    xs = _finite(values)
+    if not xs:
+        return {"mean": None, "min": None, "max": None, "std": None, "n": 0}
+    return {
+        "mean": statistics.fmean(xs),
+        "min": min(xs),
+        "max": max(xs),
+        "std": statistics.pstdev(xs) if len(xs) > 1 else 0.0,
+        "n": len(xs),
+    }
+
+
+def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Group rows and compute the sweep figures of each group.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Sweep rows (`crh_opt.sweep.read_rows`).
+
+    Returns
+    -------
+    list of dict
+        One summary per group, sorted by group key: missions, reward, reward/bound and
+        completion-time ratio statistics, stationarity share, oscillation and time figures.
+    """
+    groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault(tuple(str(row.get(k)) for k in GROUP_KEYS), []).append(row)
+    out = []
+    for key in sorted(groups):
+        rs = groups[key]
+        problems = sum(int(r["problems_solved"]) for r in rs)
+        solve = math.fsum(float(r["solve_time_s"]) for r in rs)
+        ratio = _stats([r.get("reward_ratio") for r in rs])
+        out.append({
+            **dict(zip(GROUP_KEYS, key, strict=True)),
+            "missions": len(rs),
+            "reward": _stats([r["reward"] for r in rs]),
+            "reward_ratio": ratio,
+            "reward_ratio_below_0_85": sum(1 for x in _finite([r.get("reward_ratio")
+                                                               for r in rs]) if x < 0.85),
+            "time_ratio": _stats([r.get("time_ratio") for r in rs]),
+            "stationary_share": sum(1 for r in rs if r["all_visited"]) / len(rs),
+            "reversals": _stats([r["reversals"] for r in rs]),
+            "distance_per_reward": _stats([r.get("distance_per_reward") for r in rs]),
+            "solve_time_per_problem_s": solve / problems if problems else None,
+            "mission_wall_s": _stats([r["wall_time_s"] for r in rs]),
+        })
+    return out
+
+
+def _fmt(x: Any, digits: int = 3) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, float):
+        return f"{x:.{digits}f}"
+    return str(x)
+
+
+def markdown(summary: Sequence[dict[str, Any]], title: str, command: str,
+             extra: Sequence[str] = ()) -> str:
+    """The summary as a Markdown report, with the command that made it at the top.
+
+    Parameters
+    ----------
+    summary : sequence of dict
+        Output of `summarize`.
+    title : str
+        Report title.
+    command : str
+        Command that produced the sweep.
+    extra : sequence of str
+        More paragraphs appended after the table.
+
+    Returns
+    -------
+    str
+        Markdown text.
+    """
+    lines = [f"# {title}", "", f"Command: `{command}`", "",
+             "| family | solver | formulation | policy | missions | reward/bound mean | worst | "
+             "std | < 0.85 | time ratio mean | max | all visited | reversals | dist/reward | "
+             "solve ms/P_k |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for g in summary:
+        per = g["solve_time_per_problem_s"]
+        lines.append(
+            f"| {g['family']} | {g['solver']} | {g['formulation']} | {g['policy']} | "
+            f"{g['missions']} | {_fmt(g['reward_ratio']['mean'])} | "
+            f"{_fmt(g['reward_ratio']['min'])} | {_fmt(g['reward_ratio']['std'])} | "
+            f"{g['reward_ratio_below_0_85']} | {_fmt(g['time_ratio']['mean'])} | "
+            f"{_fmt(g['time_ratio']['max'])} | {g['stationary_share']:.3f} | "
+            f"{_fmt(g['reversals']['mean'], 1)} | {_fmt(g['distance_per_reward']['mean'])} | "
+            f"{_fmt(None if per is None else 1e3 * per, 2)} |")
+    lines += ["", "reward/bound: CRH expected reward over the bound of the row's method; time "
+              "ratio: CRH completion time over the bound's best sequence's completion time; all "
+              "visited: share of missions in which every target was visited (stationarity); "
+              "reversals: heading changes over 90 degrees per mission; dist/reward: distance "
+              "flown per unit of reward.", ""]
+    lines += list(extra)
+    return "\n".join(lines) + "\n"
+
+
+def write_report(rows: Sequence[dict[str, Any]], prefix: str | Path, title: str, command: str,
+                 extra: Sequence[str] = ()) -> list[dict[str, Any]]:
+    """Write ``PREFIX.md``, ``PREFIX.json`` and ``PREFIX.png`` for a sweep.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Sweep rows.
+    prefix : str or Path
+        Output path without suffix.
+    title : str
+        Report title.
+    command : str
+        The command that produced the sweep (written at the top).
+    extra : sequence of str
+        More Markdown paragraphs.
+
+    Returns
+    -------
+    list of dict
+        The summary written.
+    """
+    summary = summarize(rows)
+    prefix = str(prefix)
+    atomic_write_text(prefix + ".md", markdown(summary, title, command, extra))
+    atomic_write_text(prefix + ".json", json.dumps(
+        {"format": "crh-sweep-summary/1", "command": command, "groups": summary}, indent=1,
+        allow_nan=False) + "\n")
+    if any(r.get("reward_ratio") is not None for r in rows):
+        _plot(rows, summary, Path(prefix + ".png"))
+    return summary
+
+
+def _plot(rows: Sequence[dict[str, Any]], summary: Sequence[dict[str, Any]], path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 4.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax1, ax2 = fig.subplots(1, 2)
+    labels, data = [], []
+    for g in summary:
+        xs = [r["reward_ratio"] for r in rows if r.get("reward_ratio") is not None
+              and all(str(r.get(k)) == g[k] for k in GROUP_KEYS)]
+        if xs:
+            labels.append(f"{g['formulation']}\n{g['policy']}/{g['solver']}\n{g['family']}")
+            data.append(xs)
+            ax2.scatter([r["bound"] for r in rows if r.get("reward_ratio") is not None
+                         and all(str(r.get(k)) == g[k] for k in GROUP_KEYS)],
+                        [r["reward"] for r in rows if r.get("reward_ratio") is not None
+                         and all(str(r.get(k)) == g[k] for k in GROUP_KEYS)],
+                        s=8, alpha=0.6, label=labels[-1].replace("\n", " "))
+    ax1.boxplot(data, tick_labels=labels)
+    ax1.axhline(1.0, color="k", lw=0.8, ls=":")
+    ax1.set_ylabel("CRH reward / bound")
+    ax1.tick_params(axis="x", labelsize=6)
+    lim = max((r["bound"] for r in rows if r.get("bound")), default=1.0)
+    ax2.plot([0, lim], [0, lim], "k:", lw=0.8)
+    ax2.set_xlabel("bound")
+    ax2.set_ylabel("CRH expected reward")
+    ax2.legend(fontsize=6)
+    atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=120))
