@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -27,7 +28,7 @@ def path_lengths(result: MissionResult) -> np.ndarray:
     """
     m = len(result.vehicles)
     total = np.zeros(m)
-    for prev, row in zip(result.positions, result.positions[1:], strict=False):
+    for prev, row in itertools.pairwise(result.positions):
         for i in range(m):
             if prev[i] is not None and row[i] is not None:
                 total[i] += math.dist(prev[i], row[i])
@@ -49,7 +50,7 @@ def heading_reversals(result: MissionResult) -> int:
     """
     count = 0
     steps = [s for s in result.steps if s.applied > 0]
-    for a, b in zip(steps, steps[1:], strict=False):
+    for a, b in itertools.pairwise(steps):
         for ua, ub in zip(a.headings, b.headings, strict=True):
             if ua is None or ub is None:
                 continue

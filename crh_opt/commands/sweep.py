@@ -52,7 +52,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         The subcommand's parser.
     """
     parser.add_argument("--family", action="append", required=True,
-                        help="scenario family (repeatable or comma-separated; see crh_opt.families)")
+                        help="scenario family (repeatable or comma-separated; crh_opt.families)")
     parser.add_argument("--seeds", default="0:10", help="A:B or a,b,c (default 0:10)")
     parser.add_argument("--solver", action="append", default=[], help="solver(s), default grid")
     parser.add_argument("--solver-opt", action="append", default=[], metavar="KEY=VALUE")

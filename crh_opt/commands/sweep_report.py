@@ -14,7 +14,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         The subcommand's parser.
     """
     parser.add_argument("rows", metavar="JSONL", help="sweep file")
-    parser.add_argument("--out", required=True, metavar="PREFIX", help="writes PREFIX.md/.json/.png")
+    parser.add_argument("--out", required=True, metavar="PREFIX",
+                        help="writes PREFIX.md/.json/.png")
     parser.add_argument("--title", default="Sweep summary")
     parser.add_argument("--command", default=None, help="command to record at the top")
 
