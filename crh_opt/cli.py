@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "list": "crh_opt.commands.listing",
     "sweep": "crh_opt.commands.sweep",
     "sweep-report": "crh_opt.commands.sweep_report",
+    "table": "crh_opt.commands.table",
 }
 
 

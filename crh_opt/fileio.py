@@ -58,13 +58,29 @@ def atomic_write(path: str | Path, writer: Callable[[IO[bytes]], None]) -> None:
             writer(fh)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, p)
+        publish(tmp, p)
     except BaseException:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
         raise
+
+
+def publish(tmp: str | Path, path: str | Path) -> None:
+    """Give a finished temporary file the usual permissions and rename it over ``path``.
+
+    Parameters
+    ----------
+    tmp : str or Path
+        The complete temporary file (``mkstemp`` creates it readable by its owner only).
+    path : str or Path
+        Destination.
+    """
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:

@@ -27,6 +27,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--out", metavar="FILE", help="write the output to FILE instead of stdout (atomically)"
     )
     parser.add_argument("--plot", metavar="FILE", help="trajectory figure (.png or .svg)")
+    parser.add_argument("--animate", metavar="FILE.gif", help="animated mission (GIF)")
     parser.add_argument(
         "--no-timing",
         action="store_true",
@@ -60,6 +61,10 @@ def run(args: argparse.Namespace) -> int:
 
         plot_format(args.plot)
         check_writable(args.plot, "--plot")
+    if args.animate:
+        if not args.animate.lower().endswith(".gif"):
+            raise OptionError(f"--animate {args.animate}: use a .gif file name")
+        check_writable(args.animate, "--animate")
     if args.max_steps < 1:
         raise OptionError("--max-steps must be >= 1")
     sc = scenario(args)
@@ -78,4 +83,8 @@ def run(args: argparse.Namespace) -> int:
         from crh_opt.plotting import save_figure, trajectory_figure
 
         save_figure(trajectory_figure(sc, result), args.plot)
+    if args.animate:
+        from crh_opt.animation import save_animation
+
+        save_animation(sc, result, args.animate)
     return 0
