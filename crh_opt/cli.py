@@ -29,6 +29,7 @@ COMMANDS: dict[str, str] = {
     "sweep": "crh_opt.commands.sweep",
     "sweep-report": "crh_opt.commands.sweep_report",
     "table": "crh_opt.commands.table",
+    "bound": "bounds.command",
 }
 
 

@@ -141,20 +141,53 @@ FORMULATIONS["recommended"] = dataclasses.replace(
 
 
 def get_formulation(name: str) -> Formulation:
-    """Look up a registered formulation by name.
+    """Look up a formulation: a registered name, optionally with overrides.
+
+    ``NAME:key=value,key=value`` derives a formulation from a registered one, e.g.
+    ``turn-cost:turn_weight=3`` or ``lookahead:discount=0.9,lookahead_exact=4``; the result is
+    validated like any formulation and named by the whole string.
 
     Parameters
     ----------
     name : str
-        A key of `FORMULATIONS`.
+        A key of `FORMULATIONS`, optionally followed by ``:`` and overrides.
 
     Returns
     -------
     Formulation
-        The registered formulation.
+        The formulation.
     """
+    base_name, _, overrides = name.partition(":")
     try:
-        return FORMULATIONS[name]
+        base = FORMULATIONS[base_name]
     except KeyError:
         choices = ", ".join(sorted(FORMULATIONS))
-        raise OptionError(f"unknown formulation {name!r} (choose from {choices})") from None
+        raise OptionError(f"unknown formulation {base_name!r} (choose from {choices})") from None
+    if not overrides:
+        return base
+    kinds = {f.name: f.type for f in dataclasses.fields(Formulation)}
+    changes: dict[str, object] = {"name": name}
+    for item in overrides.split(","):
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or key not in kinds or key in ("name", "description"):
+            allowed = ", ".join(k for k in kinds if k not in ("name", "description"))
+            raise OptionError(f"formulation {name!r}: bad override {item!r} (KEY=VALUE with KEY "
+                              f"one of {allowed})")
+        changes[key] = _convert(raw.strip(), str(kinds[key]), name, key)
+    return dataclasses.replace(base, **changes)  # type: ignore[arg-type]
+
+
+def _convert(raw: str, kind: str, name: str, key: str) -> object:
+    try:
+        if kind == "bool":
+            if raw.lower() not in ("true", "false", "1", "0"):
+                raise ValueError
+            return raw.lower() in ("true", "1")
+        if kind == "int":
+            return int(raw)
+        if kind == "float":
+            return float(raw)
+        return raw
+    except ValueError:
+        raise OptionError(f"formulation {name!r}: {key}={raw!r} is not a valid {kind}") from None

@@ -501,16 +501,16 @@ def _pairs(raw: Any, path: str, vehicle_ids: Sequence[str]) -> tuple[PairCapture
 def _controller(raw: Any, path: str) -> ControllerConfig:
     # Imported here: the formulation registry is part of the core but is not needed to parse
     # anything else, and importing lazily keeps scenario.py free of import cycles.
-    from crh_opt.formulations import FORMULATIONS
+    from crh_opt.errors import OptionError
+    from crh_opt.formulations import get_formulation
 
     d = _mapping(raw, path)
     _check_keys(d, path, required=(), optional=("commit_range", "formulation"))
     formulation = _string(d.get("formulation", "paper"), f"{path}.formulation")
-    if formulation not in FORMULATIONS:
-        choices = ", ".join(sorted(FORMULATIONS))
-        raise ScenarioError(
-            f"{path}.formulation", f"unknown formulation {formulation!r} (choose from {choices})"
-        )
+    try:
+        get_formulation(formulation)
+    except OptionError as exc:
+        raise ScenarioError(f"{path}.formulation", str(exc)) from None
     return ControllerConfig(
         commit_range=_number(d.get("commit_range", 0.3), f"{path}.commit_range", low=0.0),
         formulation=formulation,

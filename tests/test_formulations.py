@@ -121,3 +121,20 @@ def test_continuation_exact_limit_and_validation() -> None:
     many = continuation(p.targets, p.positions, p.speeds, p.horizon, p.reach, exact=4)
     assert np.all(many.values >= few.values - 1e-12)
     assert np.any(many.values > few.values + 1e-9)
+
+
+def test_overrides_derive_a_validated_formulation() -> None:
+    """NAME:key=value derives a formulation; bad keys and values are one-line errors."""
+    from crh_opt.formulations import get_formulation
+
+    f = get_formulation("turn-cost:turn_weight=3,action_fraction=0.25")
+    assert (f.name, f.turn_weight, f.action_fraction) == (
+        "turn-cost:turn_weight=3,action_fraction=0.25", 3.0, 0.25)
+    assert get_formulation("lookahead:lookahead=false").lookahead is False
+    for bad, words in [("paper:nope=1", "bad override"), ("paper:turn_weight=x", "not a valid"),
+                       ("paper:turn_weight=-1", "turn_weight must be >= 0"),
+                       ("nosuch", "unknown formulation")]:
+        with pytest.raises(OptionError, match=words):
+            get_formulation(bad)
+    sc = make_scenario(controller={"formulation": "wait:capture_timing=center"})
+    assert sc.controller.formulation == "wait:capture_timing=center"

@@ -42,11 +42,36 @@ def add_solver(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--formulation",
-        choices=list(FORMULATIONS),
+        type=formulation_name,
         default=None,
-        help="CRH formulation (default: the scenario's, else paper)",
+        metavar="NAME[:KEY=VALUE,...]",
+        help=f"CRH formulation ({', '.join(FORMULATIONS)}; default: the scenario's, else "
+        "paper), with optional overrides such as turn-cost:turn_weight=3",
     )
     parser.add_argument("--seed", type=int, default=0, help="the run's one seed (default 0)")
+
+
+def formulation_name(text: str) -> str:
+    """Validate a ``--formulation`` value (argparse type).
+
+    Parameters
+    ----------
+    text : str
+        ``NAME`` or ``NAME:KEY=VALUE,...``.
+
+    Returns
+    -------
+    str
+        The same text, once it names a valid formulation.
+    """
+    from crh_opt.errors import OptionError
+    from crh_opt.formulations import get_formulation
+
+    try:
+        get_formulation(text)
+    except OptionError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
 
 
 def solver_options(args: argparse.Namespace) -> dict[str, Any]:

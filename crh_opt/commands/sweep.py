@@ -43,6 +43,16 @@ def _names(values: list[str], registry: dict | tuple, what: str) -> list[str]:  
     return names
 
 
+def _formulations(values: list[str]) -> list[str]:
+    from crh_opt.formulations import get_formulation
+
+    # Separated by ';' or repeated flags, since overrides use ',' (turn-cost:turn_weight=3).
+    names = [n for v in values for n in (v.split(";") if ":" in v else v.split(",")) if n]
+    for n in names:
+        get_formulation(n)
+    return names
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``sweep`` arguments.
 
@@ -85,7 +95,6 @@ def run(args: argparse.Namespace) -> int:
     from crh_opt.api import POLICIES
     from crh_opt.families import FAMILIES
     from crh_opt.fileio import check_writable
-    from crh_opt.formulations import FORMULATIONS
     from crh_opt.sweep import expand, read_rows, run_sweep
     from crh_opt.sweep_report import write_report
     from solvers import SOLVERS, parse_pairs, solver_description
@@ -103,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
         families=_names(args.family, FAMILIES, "family"),
         seeds=parse_seeds(args.seeds),
         solvers=solvers,
-        formulations=_names(args.formulation or ["paper"], FORMULATIONS, "formulation"),
+        formulations=_formulations(args.formulation or ["paper"]),
         policies=_names(args.policy or ["crh"], POLICIES, "policy"),
         solver_options=options,
         bound=args.bound,

@@ -6,7 +6,7 @@ import argparse
 import shlex
 import sys
 
-from crh_opt.commands.common import solver_options
+from crh_opt.commands.common import formulation_name, solver_options
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -23,7 +23,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenarios", nargs="+", metavar="SCENARIO")
     parser.add_argument("--solver", default="grid", choices=list(SOLVERS))
     parser.add_argument("--solver-opt", action="append", default=[], metavar="KEY=VALUE")
-    parser.add_argument("--formulation", default=None, choices=list(FORMULATIONS))
+    parser.add_argument("--formulation", default=None, type=formulation_name,
+                        help=f"formulation ({', '.join(FORMULATIONS)}), optional :KEY=VALUE,...")
     parser.add_argument("--bound", default="exhaustive", help="bound method (default exhaustive)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="reports", help="output directory (default reports)")
