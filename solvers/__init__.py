@@ -14,7 +14,10 @@ import numpy as np
 
 from crh_opt.errors import OptionError
 from crh_opt.solving import Solver
+from solvers.de import DEOptions, DESolver
 from solvers.grid import GridOptions, GridSolver
+from solvers.ipopt import IpoptOptions, IpoptSolver
+from solvers.multistart import MultistartOptions, MultistartSolver
 from solvers.options import build_options, parse_pairs
 
 
@@ -29,6 +32,12 @@ class SolverSpec:
 
 SOLVERS: dict[str, SolverSpec] = {
     "grid": SolverSpec(GridOptions, lambda o, rng: GridSolver(o), "grid over headings"),
+    "ipopt": SolverSpec(IpoptOptions, lambda o, rng: IpoptSolver(o),
+                        "CasADi/IPOPT on a smoothed J with temperature continuation"),
+    "multistart": SolverSpec(MultistartOptions, lambda o, rng: MultistartSolver(o, rng),
+                             "Sobol screening + local searches from the best starts"),
+    "scipy-de": SolverSpec(DEOptions, lambda o, rng: DESolver(o, rng),
+                           "baseline: scipy differential evolution on the true J"),
 }
 
 
@@ -56,7 +65,7 @@ def make_solver(
     spec = SOLVERS.get(name)
     if spec is None:
         raise OptionError(f"unknown solver {name!r} (choose from {', '.join(SOLVERS)})")
-    opts = build_options(spec.options, options or {}, name)
+    opts: Any = build_options(spec.options, options or {}, name)
     return spec.factory(opts, rng if rng is not None else np.random.default_rng(0))
 
 

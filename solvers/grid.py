@@ -1,16 +1,33 @@
-"""Grid search over headings: the default, plain and correct P_k solver.
+"""Grid search over headings: the default, plain and correct P_k solver, compiled.
 
 Each vehicle's heading ranges over ``resolution`` equally spaced angles
-``-pi + 2 pi k / resolution`` (default 72, i.e. 5 degrees). When ``resolution ** M`` is at most
-``max_product`` the full product is scored and the best cell returned (the global optimum over the
-grid; ties go to the first cell in lexicographic order). Otherwise coordinate ascent: starting
-from the better of the current headings and the headings toward each vehicle's nearest target, each
-vehicle in turn takes its best grid heading with the others fixed, until a full sweep improves
-nothing (or ``sweeps`` sweeps).
+``-pi + 2 pi k / resolution`` (default 72, i.e. 5 degrees).
+
+- **Full product** when ``resolution ** M`` is at most ``max_product``: every cell is scored and
+  the best returned (the global optimum over the grid; ties go to the first cell in
+  lexicographic order).
+- **Pairwise block coordinate ascent** otherwise: start from the better of the current headings
+  and the headings toward each vehicle's nearest target (both snapped to the grid); then, for
+  every pair of vehicles in turn, score the full ``resolution ** 2`` product of their headings
+  with the others fixed and move to its best cell if it is strictly better. Sweeps repeat until a
+  full sweep improves nothing (or ``sweeps`` sweeps). Pairs rather than single vehicles because J
+  couples vehicles in pairs (lead and helper of a target): moving one vehicle at a time stalls
+  where a target needs both to change course together.
+- **Local refinement** (``refine`` > 0): a pattern search around the best cell over the product
+  of {-s, 0, +s} per vehicle, s starting at half the grid spacing and halved whenever the centre
+  is best, ``refine`` halvings in all. It can only improve the objective.
+
+Scoring uses the factored, compiled kernel of `solvers.factored` (``kernel=True``, the default),
+which equals `PkProblem.objective_batch` to rounding. When the factored kernel cannot represent
+a problem (the ``lookahead`` formulations; extreme exponents, see `solvers.factored`), cells are
+scored in chunks by the compiled pointwise J of `solvers.pointwise`, or by
+`PkProblem.objective_batch` when that cannot either or ``kernel=False``. ``info.kernel`` says
+which ran.
 """
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass
 
@@ -18,6 +35,8 @@ import numpy as np
 
 from crh_opt.problem import PkProblem
 from crh_opt.solving import SolveResult, make_result
+from solvers import pointwise
+from solvers.factored import FactoredTerms, factor_terms, product_best, warm_up
 from solvers.options import require
 
 CHUNK = 1 << 15
@@ -32,19 +51,78 @@ class GridOptions:
     resolution : int
         Headings per vehicle (>= 4).
     max_product : int
-        Largest full product scored exhaustively; beyond it, coordinate ascent.
+        Largest full product scored exhaustively; beyond it, pairwise coordinate ascent. The
+        default covers M = 3 at the default resolution (373,248 cells).
     sweeps : int
         Maximum coordinate-ascent sweeps.
+    refine : int
+        Halvings of the local pattern search after the grid (0: none).
+    kernel : bool
+        Score with the compiled factored kernel (False: `PkProblem.objective_batch`).
     """
 
     resolution: int = 72
-    max_product: int = 300_000
+    max_product: int = 1_000_000
     sweeps: int = 50
+    refine: int = 0
+    kernel: bool = True
 
     def __post_init__(self) -> None:
         require(self.resolution >= 4, "grid", f"resolution must be >= 4, got {self.resolution}")
         require(self.max_product >= 1, "grid", "max_product must be >= 1")
         require(self.sweeps >= 1, "grid", "sweeps must be >= 1")
+        require(0 <= self.refine <= 40, "grid", f"refine must be in [0, 40], got {self.refine}")
+
+
+class _Scorer:
+    """Best cell of a product of candidate lists.
+
+    Scores with the factored kernel when it models the problem, else with the compiled pointwise
+    J (`solvers.pointwise`, which itself falls back to `PkProblem.objective_batch`).
+    """
+
+    def __init__(self, problem: PkProblem, angles: np.ndarray, use_kernel: bool) -> None:
+        self.problem = problem
+        self.angles = np.ascontiguousarray(np.broadcast_to(angles, (problem.num_vehicles,
+                                                                    np.shape(angles)[-1])))
+        self.terms: FactoredTerms | None = None
+        self.use_kernel = use_kernel
+        if use_kernel:
+            terms = factor_terms(problem, self.angles)
+            self.terms = terms if terms.supported else None
+        self.evaluations = 0
+
+    @property
+    def kernel(self) -> str:
+        """Which evaluator scores: ``factored``, ``pointwise`` or ``objective_batch``."""
+        if self.terms is not None:
+            return "factored"
+        if self.use_kernel and pointwise.supported(self.problem):
+            return "pointwise"
+        return "objective_batch"
+
+    def best(self, choice: np.ndarray, counts: np.ndarray) -> tuple[float, np.ndarray]:
+        """Best value and candidate indices (M,) over the product of ``choice`` rows."""
+        if self.terms is not None:
+            value, idx, total, _ = product_best(self.terms, choice, counts)
+            self.evaluations += total
+            return value, idx
+        m = self.problem.num_vehicles
+        shape = tuple(int(c) for c in counts)
+        total = int(np.prod(shape))
+        rows = np.arange(m)
+        score = pointwise.evaluate if self.use_kernel else (
+            lambda p, u: p.objective_batch(u))
+        best_value, best_flat = -np.inf, 0
+        for lo in range(0, total, CHUNK):
+            flat = np.arange(lo, min(lo + CHUNK, total))
+            cells = choice[rows, np.stack(np.unravel_index(flat, shape), axis=-1)]
+            values = score(self.problem, self.angles[rows, cells])
+            k = int(np.argmax(values))
+            if values[k] > best_value:
+                best_value, best_flat = float(values[k]), int(flat[k])
+        self.evaluations += total
+        return best_value, choice[rows, np.array(np.unravel_index(best_flat, shape))]
 
 
 class GridSolver:
@@ -53,16 +131,17 @@ class GridSolver:
     Parameters
     ----------
     options : GridOptions, optional
-        Resolution and strategy limits.
+        Resolution, strategy limits and refinement.
     """
 
     name = "grid"
 
     def __init__(self, options: GridOptions | None = None) -> None:
         self.options = options or GridOptions()
-        self.angles = -np.pi + 2.0 * np.pi * np.arange(self.options.resolution) / (
-            self.options.resolution
-        )
+        res = self.options.resolution
+        self.angles = -np.pi + 2.0 * np.pi * np.arange(res) / res
+        if self.options.kernel:
+            warm_up()
 
     def solve(self, problem: PkProblem) -> SolveResult:
         """Solve P_k on the grid.
@@ -75,52 +154,130 @@ class GridSolver:
         Returns
         -------
         SolveResult
-            Best grid headings and stats (``info.strategy`` says which strategy ran).
+            Best grid (or refined) headings and stats; ``info`` has ``strategy``,
+            ``resolution``, ``kernel``, ``grid_objective`` and, after refinement, ``refined``.
         """
         started = time.perf_counter()
-        before = problem.evaluations
         m, res = problem.num_vehicles, self.options.resolution
+        scorer = _Scorer(problem, self.angles, self.options.kernel)
         if res**m <= self.options.max_product:
-            best, strategy = self._full(problem), "product"
+            full = np.tile(np.arange(res, dtype=np.int64), (m, 1))
+            value, idx = scorer.best(full, np.full(m, res, dtype=np.int64))
+            strategy = "product"
+            sweeps = 0
         else:
-            best, strategy = self._ascent(problem), "coordinate-ascent"
+            value, idx, sweeps = self._ascent(problem, scorer)
+            strategy = "pair-coordinate-ascent"
+        best = self.angles[idx]
+        info: dict[str, object] = {
+            "strategy": strategy,
+            "resolution": res,
+            "kernel": scorer.kernel,
+            "grid_objective": value,
+        }
+        if sweeps:
+            info["sweeps"] = sweeps
+        evaluations = scorer.evaluations
+        if self.options.refine:
+            best, value, spent = pattern_search(problem, best, np.pi / res, self.options.refine,
+                                                self.options.kernel, value)
+            evaluations += spent
+            info["refined"] = value > info["grid_objective"]  # type: ignore[operator]
         return make_result(
             problem,
             best,
             solver=self.name,
             started=started,
-            evaluations=problem.evaluations - before,
-            info={"strategy": strategy, "resolution": res},
+            evaluations=evaluations,
+            info=info,
         )
 
-    def _full(self, problem: PkProblem) -> np.ndarray:
+    def _ascent(self, problem: PkProblem, scorer: _Scorer) -> tuple[float, np.ndarray, int]:
         m, res = problem.num_vehicles, self.options.resolution
-        total = res**m
-        best_value, best_index = -np.inf, 0
-        for lo in range(0, total, CHUNK):
-            idx = np.arange(lo, min(lo + CHUNK, total))
-            cells = np.stack(np.unravel_index(idx, (res,) * m), axis=-1)
-            values = problem.objective_batch(self.angles[cells])
-            k = int(np.argmax(values))
-            if values[k] > best_value:
-                best_value, best_index = float(values[k]), int(idx[k])
-        return self.angles[np.array(np.unravel_index(best_index, (res,) * m))]
-
-    def _ascent(self, problem: PkProblem) -> np.ndarray:
-        starts = np.stack((problem.headings, problem.toward_targets()))
-        values = problem.objective_batch(starts)
-        current = starts[int(np.argmax(values))].copy()
-        value = float(values.max())
-        for _ in range(self.options.sweeps):
+        spacing = 2.0 * np.pi / res
+        starts = [problem.headings, problem.toward_targets()]
+        one = np.ones(m, dtype=np.int64)
+        current, value = np.zeros(m, dtype=np.int64), -np.inf
+        for u in starts:
+            snapped = np.rint((np.asarray(u) + np.pi) / spacing).astype(np.int64) % res
+            v, _ = scorer.best(snapped[:, None], one)
+            if v > value:
+                current, value = snapped, v
+        pairs = list(itertools.combinations(range(m), 2))
+        full = np.arange(res, dtype=np.int64)
+        sweeps = 0
+        for sweeps in range(1, self.options.sweeps + 1):  # noqa: B007 - reported after the loop
             improved = False
-            for i in range(problem.num_vehicles):
-                trial = np.repeat(current[None, :], self.options.resolution, axis=0)
-                trial[:, i] = self.angles
-                scores = problem.objective_batch(trial)
-                k = int(np.argmax(scores))
-                if scores[k] > value + 1e-12:
-                    value, current = float(scores[k]), trial[k]
-                    improved = True
+            for i, k in pairs:
+                choice = np.tile(current[:, None], (1, res))
+                choice[i], choice[k] = full, full
+                counts = one.copy()
+                counts[i] = counts[k] = res
+                v, idx = scorer.best(choice, counts)
+                if v > value + 1e-12 * max(1.0, abs(value)):
+                    current, value, improved = idx.copy(), v, True
             if not improved:
                 break
-        return current
+        return value, current, sweeps
+
+
+def pattern_search(
+    problem: PkProblem,
+    start: np.ndarray,
+    step: float,
+    halvings: int,
+    kernel: bool = True,
+    value: float = -np.inf,
+) -> tuple[np.ndarray, float, int]:
+    """Derivative-free local search on the true J over the stencil {-s, 0, +s}^M.
+
+    Moves to the stencil's best point while it strictly improves; otherwise halves s, until
+    ``halvings`` halvings. Scoring the whole product (not only the 2M axis points) lets it follow
+    ridges that are not aligned with an axis, such as the kink where the helper's distance
+    equals d*.
+
+    Parameters
+    ----------
+    problem : PkProblem
+        The problem.
+    start : numpy.ndarray
+        Starting headings (M,).
+    step : float
+        Initial stencil step s (radians).
+    halvings : int
+        How many times s is halved before stopping.
+    kernel : bool
+        Score with the compiled factored kernel (else `PkProblem.objective_batch`).
+    value : float
+        Known objective at ``start`` (returned if nothing better is found).
+
+    Returns
+    -------
+    tuple
+        ``(headings, objective, evaluations)``.
+    """
+    m = problem.num_vehicles
+    offsets = np.array([-1.0, 0.0, 1.0])
+    choice = np.tile(np.arange(3, dtype=np.int64), (m, 1))
+    counts = np.full(m, 3, dtype=np.int64)
+    centre_choice = np.ones((m, 1), dtype=np.int64)
+    ones = np.ones(m, dtype=np.int64)
+    current = np.array(start, dtype=float)
+    spent, done = 0, 0
+    # Moves strictly improve J; the cap only guards against endless creeping on a plateau edge.
+    for _ in range(50 * max(halvings, 1)):
+        if done >= halvings:
+            break
+        # Centre and neighbours are scored by the same scorer, so moves compare like with like.
+        scorer = _Scorer(problem, current[:, None] + step * offsets[None, :], kernel)
+        v, idx = scorer.best(choice, counts)
+        centre, _ = scorer.best(centre_choice, ones)
+        spent += scorer.evaluations
+        if v > centre + 1e-12 * max(1.0, abs(centre)):
+            current = current + step * offsets[idx]
+            value = v
+        else:
+            value = max(value, centre)
+            step *= 0.5
+            done += 1
+    return current, value, spent
