@@ -111,7 +111,7 @@ def save_animation(scenario: Scenario, result: MissionResult, path: str | Path,
             mark.set_visible(present)
             label.set_visible(present)
             mark.set_markerfacecolor("tab:green" if done else "none")
-            if done:
+            if c is not None and done:
                 label.set_text(f"{target.id} captured t={c.time:.1f} p={c.probability:.2f}")
         clock.set_text(f"t = {t:6.2f}   reward so far "
                        f"{sum(c.reward for c in result.captures if c.time <= t):.2f}")

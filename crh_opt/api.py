@@ -20,7 +20,7 @@ from crh_opt.problem import PkProblem, build_problem, target_arrays
 from crh_opt.result import MissionResult
 from crh_opt.scenario import Scenario, load_scenario
 from crh_opt.simulator import run_mission
-from crh_opt.solving import SolveResult
+from crh_opt.solving import Solver, SolveResult
 from crh_opt.state import MissionState
 
 DEFAULT_SOLVER = "grid"
@@ -175,6 +175,21 @@ def plan(
 POLICIES = ("crh", "assignment")
 
 
+class _LazySolver:
+    """A registered solver built on its first use (the fallback is rarely needed)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self._solver: Solver | None = None
+
+    def solve(self, problem: PkProblem) -> SolveResult:
+        if self._solver is None:
+            from solvers import make_solver
+
+            self._solver = make_solver(self.name)
+        return self._solver.solve(problem)
+
+
 def simulate_policy(
     scenario: Scenario | str | Path,
     policy: str = "crh",
@@ -266,7 +281,7 @@ def simulate(
     form = get_formulation(formulation or sc.controller.formulation)
     solver_rng, sample_rng = _rngs(seed)
     primary = make_solver(solver, solver_options, solver_rng)
-    fallback = make_solver(DEFAULT_SOLVER) if solver != DEFAULT_SOLVER else None
+    fallback = _LazySolver(DEFAULT_SOLVER) if solver != DEFAULT_SOLVER else None
     controller = CRHController(sc, primary, form, fallback=fallback)
     return run_mission(
         sc,

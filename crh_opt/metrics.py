@@ -30,8 +30,9 @@ def path_lengths(result: MissionResult) -> np.ndarray:
     total = np.zeros(m)
     for prev, row in itertools.pairwise(result.positions):
         for i in range(m):
-            if prev[i] is not None and row[i] is not None:
-                total[i] += math.dist(prev[i], row[i])
+            a, b = prev[i], row[i]
+            if a is not None and b is not None:
+                total[i] += math.dist(a, b)
     return total
 
 

@@ -199,10 +199,11 @@ def _bound_row(sc: Any, method: str, reward: float, completion: float | None) ->
         "bound_completion_time": b.completion_time_of_best,
         "bound_min_completion_time": b.min_completion_time, "bound_elapsed_s": b.elapsed_s,
     }
-    ok = b.bound is not None and math.isfinite(b.bound) and b.bound > 0
-    out["reward_ratio"] = reward / b.bound if ok else None
+    bound = b.bound if b.bound is not None and math.isfinite(b.bound) and b.bound > 0 else None
+    out["reward_ratio"] = reward / bound if bound is not None else None
     bt = b.completion_time_of_best
-    out["time_ratio"] = (completion / bt if ok and completion is not None and bt else None)
+    out["time_ratio"] = (completion / bt if bound is not None and completion is not None and bt
+                         else None)
     return out
 
 

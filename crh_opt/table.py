@@ -65,12 +65,12 @@ def table_row(
     result = simulate(scenario, solver, solver_options, formulation, seed)
     b = compute_bound(scenario, bound_method)
     reward, done = result.total_reward, result.completion_time
-    ok = b.bound is not None and b.bound > 0
+    bound = b.bound if b.bound is not None and b.bound > 0 else None
     return {
         "scenario": scenario.name,
         "bound": b.bound,
         "reward": reward,
-        "reward_ratio": reward / b.bound if ok else None,
+        "reward_ratio": reward / bound if bound is not None else None,
         "time_lower_bound": b.min_completion_time,
         "completion_time": done,
         "time_ratio": done / b.min_completion_time

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+from collections.abc import Collection
 
 from crh_opt.errors import OptionError
 
@@ -35,7 +36,7 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
-def _names(values: list[str], registry: dict | tuple, what: str) -> list[str]:  # type: ignore[type-arg]
+def _names(values: list[str], registry: Collection[str], what: str) -> list[str]:
     names = [n for v in values for n in v.split(",") if n]
     for n in names:
         if n not in registry:
