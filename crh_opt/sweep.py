@@ -290,6 +290,7 @@ def run_sweep(
     progress: bool = True,
     retries: int = 2,
     on_row: Callable[[dict[str, Any]], None] | None = None,
+    client: Any = None,
 ) -> SweepStats:
     """Run the tasks not yet in ``out``, appending one row per finished task.
 
@@ -309,6 +310,9 @@ def run_sweep(
         How often Dask reruns a task whose worker died.
     on_row : callable, optional
         Called with each row after it is written (tests use it to interrupt a sweep).
+    client : dask.distributed.Client, optional
+        An existing client to submit to (takes precedence over ``scheduler``); one process
+        should hold one client, so pass yours rather than a scheduler address.
 
     Returns
     -------
@@ -328,7 +332,7 @@ def run_sweep(
     started = time.perf_counter()
     bar = tqdm(total=len(todo), disable=not progress, unit="mission", smoothing=0.05)
     with path.open("ab") as fh:
-        for task, row in _execute(todo, workers, scheduler, retries):
+        for task, row in _execute(todo, workers, scheduler, retries, client):
             row = {"format": ROW_FORMAT, "key": task.key(version), "code_version": version,
                    **row}
             fh.write((json.dumps(row, allow_nan=False, sort_keys=True) + "\n").encode())
@@ -344,14 +348,17 @@ def run_sweep(
 
 
 def _execute(tasks: Sequence[Task], workers: int, scheduler: str | None,
-             retries: int) -> Iterator[tuple[Task, dict[str, Any]]]:
+             retries: int, given: Any = None) -> Iterator[tuple[Task, dict[str, Any]]]:
     if not tasks:
+        return
+    if given is not None:
+        yield from _submit(given, tasks, retries)
         return
     if workers == 0 and scheduler is None:
         for task in tasks:
             yield task, run_task(task)
         return
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, LocalCluster
 
     cluster = None
     if scheduler is None:
@@ -359,14 +366,21 @@ def _execute(tasks: Sequence[Task], workers: int, scheduler: str | None,
                                dashboard_address=None)
     client = Client(scheduler if scheduler is not None else cluster)
     try:
-        futures = {client.submit(run_task, t, key=f"task-{i}-{_short(t)}", pure=False,
-                                 retries=retries): t for i, t in enumerate(tasks)}
-        for future in as_completed(futures):
-            yield futures[future], future.result()
+        yield from _submit(client, tasks, retries)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _submit(client: Any, tasks: Sequence[Task],
+            retries: int) -> Iterator[tuple[Task, dict[str, Any]]]:
+    from dask.distributed import as_completed
+
+    futures = {client.submit(run_task, t, key=f"task-{i}-{_short(t)}", pure=False,
+                             retries=retries): t for i, t in enumerate(tasks)}
+    for future in as_completed(futures):
+        yield futures[future], future.result()
 
 
 def _short(task: Task) -> str:

@@ -91,8 +91,7 @@ def test_dask_worker_killed_midway_has_its_tasks_retried(tmp_path: Path) -> None
                 os.kill(pids[0], signal.SIGKILL)
                 killed.append(pids[0])
 
-        stats = run_sweep(tasks, out, scheduler=cluster.scheduler_address, progress=False,
-                          on_row=kill_one)
+        stats = run_sweep(tasks, out, client=client, progress=False, on_row=kill_one)
     assert killed and stats.ran == 10
     rows = read_rows(out)
     assert sorted(r["seed"] for r in rows) == list(range(10))
