@@ -1,0 +1,173 @@
+"""The paper's exhaustive-search bound (Section III-B), exact and fast.
+
+The model is `bounds.model`'s: every order of the targets present at t = 0 and every (lead,
+helper) choice per visit (the lead alone for M = 2, exactly the paper's search; M (M - 1) ordered
+pairs for M > 2, the other vehicles holding position), scored with the step probability. The
+bound is the largest total over all sequences; ``min_completion_time`` is the smallest last-visit
+time over all sequences (the paper's "ES time lower bound").
+
+Both are found by depth-first branch and bound (`bounds.kernels.search`), children ordered most
+promising first:
+
+- *reward*: a node is pruned when its collected reward plus an upper bound on what the remaining
+  targets can add (the maximum-weight assignment of remaining targets to remaining visit
+  positions, each position at its earliest possible time; derivation in `bounds.kernels`) falls
+  below the incumbent. The first incumbent comes from `bounds.feasible`.
+- *completion time*: a separate search, because pruning on reward says nothing about time: a node
+  is pruned when a lower bound on its last visit time (``max_j E_j`` and the spanning-tree bound
+  from the node's state) exceeds the earliest completion found so far.
+
+Pruning is exact (a relative slack of 1e-9 guards floating point), so it never changes either
+result; the tests check it against plain enumeration (``prune=False``).
+
+Emerging targets (``appears_at > 0``) are not in the paper's bound and not in this one; the status
+names them. A time limit stops either search; the status then says which one did not finish, and
+its result is null rather than a guess.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from bounds.feasible import shared_feasible
+from bounds.model import StepModel
+from bounds.options import ExhaustiveOptions
+from bounds.result import BoundResult, with_model_status
+from bounds.timebound import completion_time_lower_bound
+
+CHECK_EVERY = 256
+
+
+def sequence_count(num_targets: int, num_vehicles: int) -> int:
+    """Number of sequences plain enumeration scores: ``N! (M (M - 1))^N``.
+
+    Parameters
+    ----------
+    num_targets : int
+        N.
+    num_vehicles : int
+        M.
+
+    Returns
+    -------
+    int
+        The count.
+    """
+    return math.factorial(num_targets) * (num_vehicles * (num_vehicles - 1)) ** num_targets
+
+
+def sequence_count_log10(num_targets: int, num_vehicles: int) -> float:
+    """``log10`` of `sequence_count`, finite for any size (the count itself overflows floats).
+
+    Parameters
+    ----------
+    num_targets : int
+        N.
+    num_vehicles : int
+        M.
+
+    Returns
+    -------
+    float
+        ``log10(N!) + N log10(M (M - 1))``.
+    """
+    pairs = num_vehicles * (num_vehicles - 1)
+    if pairs <= 0:
+        return 0.0
+    return math.lgamma(num_targets + 1) / math.log(10) + num_targets * math.log10(pairs)
+
+
+def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
+               shared: dict[str, Any] | None = None) -> BoundResult:
+    """Run the exhaustive search (module docstring).
+
+    Parameters
+    ----------
+    model : StepModel
+        The model (targets present at t0).
+    options : ExhaustiveOptions, optional
+        Time limit, size limit, pruning.
+    shared : dict, optional
+        Cache shared between methods on the same model (the feasible sequence).
+
+    Returns
+    -------
+    BoundResult
+        ``bound`` = the optimum, ``sequence`` = a best sequence, ``min_completion_time``.
+    """
+    from bounds import kernels as K
+
+    opts = options or ExhaustiveOptions()
+    shared = shared if shared is not None else {}
+    jit_s = K.warm_up()
+    started = time.perf_counter()
+    n, m = model.num_targets, model.num_vehicles
+    time_lb = completion_time_lower_bound(model)
+    log_count = sequence_count_log10(n, m)
+    info: dict[str, Any] = {"jit_s": jit_s, "prune": opts.prune,
+                            "unpruned_sequences_log10": log_count}
+    if n == 0:
+        return BoundResult("exhaustive", model, 0.0,
+                           with_model_status("ok: no targets present at the start", model),
+                           time.perf_counter() - started, 0, info=info)
+    if n > opts.max_targets:
+        return BoundResult(
+            "exhaustive", model, None,
+            with_model_status(f"too_large: {n} targets exceed max_targets = {opts.max_targets} "
+                              f"(10^{log_count:.1f} sequences); use assignment or lp", model),
+            time.perf_counter() - started, 0, time_lower_bound=time_lb, info=info)
+    deadline = started + opts.time_limit
+    feas = shared_feasible(model, opts.feasible_time, shared)
+    info["incumbent_s"] = feas.elapsed_s
+    arrays = model.kernel_arrays()
+    best, seq, leaves, nodes, stop = K.search(
+        *arrays, 0, opts.prune, 2 if opts.prune else 0, feas.value, feas.kernel_sequence,
+        deadline, CHECK_EVERY)
+    reward_s = time.perf_counter() - started
+    info.update(reward_search_s=reward_s, reward_nodes=int(nodes), reward_sequences=int(leaves))
+    pairs = model.pairs
+    visits = tuple(model.replay([(int(j), int(pairs[q, 0]), int(pairs[q, 1])) for j, q in seq]))
+    value = float(best)
+    replayed = math.fsum(v.reward for v in visits)
+    info["replayed_value"] = replayed
+    status = "ok"
+    min_time = None
+    evaluations = int(leaves)
+    if stop:
+        status = (f"time_limit: the reward search stopped after {opts.time_limit:g} s; "
+                  f"feasible_value is the best sequence found, not a bound")
+    elif opts.min_time:
+        t_seq = feas.earliest_sequence
+        t_inc = math.inf if feas.earliest_completion is None else feas.earliest_completion
+        if visits[-1].time < t_inc:
+            t_seq, t_inc = np.array(seq, dtype=np.int64), visits[-1].time
+        key, _tseq, tleaves, tnodes, tstop = K.search(
+            *arrays, 1, opts.prune, 0, -t_inc, t_seq, deadline, CHECK_EVERY)
+        evaluations += int(tleaves)
+        info.update(time_search_s=time.perf_counter() - started - reward_s,
+                    time_nodes=int(tnodes), time_sequences=int(tleaves))
+        if tstop:
+            status = (f"time_limit: the reward bound is exact, but the minimum-completion-time "
+                      f"search stopped at {opts.time_limit:g} s")
+        else:
+            min_time = float(-key)
+    return BoundResult(
+        method="exhaustive",
+        model=model,
+        bound=None if stop else value,
+        status=with_model_status(status, model),
+        elapsed_s=time.perf_counter() - started,
+        evaluations=evaluations,
+        sequence=() if stop else visits,
+        completion_time_of_best=None if stop else visits[-1].time,
+        min_completion_time=min_time,
+        time_lower_bound=time_lb,
+        feasible_value=value if not stop else max(value, feas.value),
+        feasible_completion_time=visits[-1].time,
+        info=info,
+    )
+

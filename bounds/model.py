@@ -1,0 +1,406 @@
+"""The exhaustive-search step model of Section III-B: its data, one visit, and a sequence's replay.
+
+The model (the paper's, for 2 vehicles; generalised to M >= 2 as documented here)
+----------------------------------------------------------------------------------
+Start at ``t0`` (0 for a scenario) with every vehicle at its initial position. A *sequence* lists
+every target of the model once, each with an ordered pair (lead ``a``, helper ``b``), ``a != b``.
+For each visit in turn, from the positions and time the previous visit left:
+
+- the lead flies straight to ``y_j`` at full speed and arrives at ``tau = t + d_a / V_a``;
+- the helper flies straight towards ``y_j`` at full speed over the same time, stopping on
+  ``y_j`` if it gets there first; its distance at ``tau`` is ``h = max(d_b - V_b (tau - t), 0)``;
+- the visit collects ``R_j(tau) * p_step(h)`` with ``p_step(h) = p_max`` if ``h < d*`` else
+  ``p_min`` (`crh_opt.capture.step_probability`), where ``d*, p_max, p_min`` are the resolved
+  parameters of target ``j`` and the pair ``(a, b)`` (`crh_opt.scenario.Scenario.capture_table`);
+- the next visit starts at ``tau`` from the lead at ``y_j`` and the helper where it stopped.
+
+With M = 2 the helper is the other vehicle, so a sequence is an order plus a lead per target:
+exactly the paper's search. With M > 2 the lead and the helper are both chosen per visit (M (M - 1)
+ordered pairs) and the vehicles outside the pair *hold their position* during that visit: visits
+stay one at a time, in the order of the sequence. This keeps the paper's structure (one timeline,
+one rendezvous at a time) and makes every bound of this package a statement about the same model;
+it is a restricted strategy class, so (like the paper's) its optimum is an *approximate* upper
+bound on what a controller can collect, not a bound over all strategies.
+
+What the model leaves out
+-------------------------
+- Targets that appear after ``t0`` (``appears_at > t0``) are not in the model: the paper's search
+  is over the targets present at the start. They are listed in `StepModel.excluded_targets`, and
+  every result says so.
+- Vehicle failures after ``t0`` are ignored (the model assumes the vehicles alive at ``t0`` keep
+  flying); a vehicle already failed at ``t0`` is left out. Results note both.
+- The capture is timed at the lead's arrival at ``y_j`` (the paper's (8)-(9)), not on entering the
+  disk of radius ``s_j``.
+- ``mission_time`` does not cut the sequence: as in the paper, every target is visited.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from crh_opt.capture import step_probability
+from crh_opt.errors import ScenarioError
+from crh_opt.reward import reward
+from crh_opt.scenario import Scenario
+
+# What `StepModel.kernel_arrays` returns, spelled out so type checkers can count the arguments
+# of the compiled kernels.
+Arr = np.ndarray
+KernelArrays = tuple[Arr, Arr, float, Arr, Arr, Arr, Arr, Arr, Arr, Arr, Arr, Arr]
+
+
+@dataclass(frozen=True)
+class Visit:
+    """One visit of a sequence, as the step model scores it.
+
+    Attributes
+    ----------
+    target : int
+        Index of the target in the model.
+    lead : int
+        Index of the lead vehicle in the model.
+    helper : int
+        Index of the helper vehicle in the model.
+    time : float
+        Capture instant tau (the lead's arrival at the target point).
+    helper_distance : float
+        The helper's distance from the target at tau.
+    probability : float
+        p_step(helper_distance) with the target's and pair's parameters.
+    reward_at_time : float
+        R_j(tau), equation (2).
+    reward : float
+        What the visit collects: ``reward_at_time * probability``.
+    """
+
+    target: int
+    lead: int
+    helper: int
+    time: float
+    helper_distance: float
+    probability: float
+    reward_at_time: float
+    reward: float
+
+    def to_dict(self, model: StepModel) -> dict[str, Any]:
+        """JSON-ready dict naming targets and vehicles by their scenario ids.
+
+        Parameters
+        ----------
+        model : StepModel
+            The model the indices refer to.
+
+        Returns
+        -------
+        dict
+            ``target``, ``lead``, ``helper``, ``time``, ``helper_distance``, ``probability``,
+            ``reward_at_time``, ``reward``.
+        """
+        return {
+            "target": model.target_ids[self.target],
+            "lead": model.vehicle_ids[self.lead],
+            "helper": model.vehicle_ids[self.helper],
+            "time": self.time,
+            "helper_distance": self.helper_distance,
+            "probability": self.probability,
+            "reward_at_time": self.reward_at_time,
+            "reward": self.reward,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class StepModel:
+    """Data of the step model (module docstring): N targets, M >= 2 vehicles, start time.
+
+    Attributes
+    ----------
+    start_time : float
+        t0, the instant the sequence starts.
+    vehicle_positions : numpy.ndarray
+        Vehicle positions at t0, shape (M, 2).
+    speeds : numpy.ndarray
+        Vehicle speeds, shape (M,).
+    target_positions : numpy.ndarray
+        Target points y_j, shape (N, 2).
+    r_max, deadline, alpha, beta : numpy.ndarray
+        Reward parameters of (2), shape (N,) each.
+    d_star, p_max, p_min : numpy.ndarray
+        Resolved capture parameters, shape (N, M, M): entry ``[j, a, b]`` for the pair (a, b).
+    vehicle_ids : tuple of str
+        Scenario ids of the model's vehicles.
+    target_ids : tuple of str
+        Scenario ids of the model's targets.
+    excluded_targets : tuple of str
+        Scenario targets left out because they appear after t0.
+    notes : tuple of str
+        What else the model ignores for this scenario (vehicle failures), one sentence each.
+    """
+
+    start_time: float
+    vehicle_positions: np.ndarray
+    speeds: np.ndarray
+    target_positions: np.ndarray
+    r_max: np.ndarray
+    deadline: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    d_star: np.ndarray
+    p_max: np.ndarray
+    p_min: np.ndarray
+    vehicle_ids: tuple[str, ...]
+    target_ids: tuple[str, ...]
+    excluded_targets: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
+
+    @property
+    def num_targets(self) -> int:
+        """N, the number of targets in the model."""
+        return int(self.target_positions.shape[0])
+
+    @property
+    def num_vehicles(self) -> int:
+        """M, the number of vehicles in the model."""
+        return int(self.vehicle_positions.shape[0])
+
+    @cached_property
+    def pairs(self) -> np.ndarray:
+        """Every ordered (lead, helper) pair with lead != helper, lexicographic, shape (P, 2)."""
+        m = self.num_vehicles
+        return np.array([(a, b) for a in range(m) for b in range(m) if a != b],
+                        dtype=np.int64).reshape(-1, 2)
+
+    @cached_property
+    def pair_speed(self) -> float:
+        """W = sum of the two largest speeds: the most total distance one visit's pair covers
+        per unit time (only the lead and the helper move during a visit)."""
+        top = np.sort(self.speeds)[::-1][:2]
+        return float(top.sum())
+
+    @cached_property
+    def tree_length(self) -> float:
+        """Minimum spanning tree length of {contracted vehicle starts} + all targets
+        (`bounds.timebound.spanning_tree_length`), computed once."""
+        from bounds.timebound import spanning_tree_length
+
+        return spanning_tree_length(self)
+
+    @cached_property
+    def earliest_arrival(self) -> np.ndarray:
+        """E_j = t0 + min_i |x_i - y_j| / V_i: no visit to j can happen earlier, shape (N,)."""
+        d = _distances(self.vehicle_positions, self.target_positions)
+        return t_plus(self.start_time, (d / self.speeds[:, None]).min(axis=0))
+
+    @cached_property
+    def probability_ceiling(self) -> np.ndarray:
+        """max over pairs of p_max[j, a, b] (a != b), shape (N,)."""
+        if self.num_targets == 0:
+            return np.zeros(0)
+        a, b = self.pairs[:, 0], self.pairs[:, 1]
+        return np.asarray(self.p_max[:, a, b].max(axis=1), dtype=float)
+
+    def visit(
+        self, positions: np.ndarray, time: float, target: int, lead: int, helper: int
+    ) -> tuple[Visit, np.ndarray]:
+        """Score one visit from ``positions`` at ``time`` and return the positions it leaves.
+
+        Parameters
+        ----------
+        positions : numpy.ndarray
+            Vehicle positions at ``time``, shape (M, 2).
+        time : float
+            The instant the visit starts.
+        target : int
+            Target index j.
+        lead : int
+            Lead vehicle a.
+        helper : int
+            Helper vehicle b (``!= lead``).
+
+        Returns
+        -------
+        tuple
+            The `Visit` and the positions at its capture instant, shape (M, 2).
+        """
+        if lead == helper:
+            raise ValueError("lead and helper must be different vehicles")
+        y = self.target_positions[target]
+        pos = np.array(positions, dtype=float)
+        d_a = _dist(pos[lead], y)
+        d_b = _dist(pos[helper], y)
+        flight = d_a / self.speeds[lead]
+        tau = time + flight
+        travel = self.speeds[helper] * flight
+        # The helper stops on the target if it gets there first.
+        if d_b > travel:
+            h = d_b - travel
+            pos[helper] = pos[helper] + (y - pos[helper]) * (travel / d_b)
+        else:
+            h = 0.0
+            pos[helper] = y
+        pos[lead] = y
+        p = float(step_probability(h, self.d_star[target, lead, helper],
+                                   self.p_max[target, lead, helper],
+                                   self.p_min[target, lead, helper]))
+        r = float(reward(tau, self.r_max[target], self.deadline[target], self.alpha[target],
+                         self.beta[target]))
+        return Visit(target, lead, helper, tau, h, p, r, r * p), pos
+
+    def replay(self, sequence: Sequence[tuple[int, int, int]]) -> list[Visit]:
+        """Score a sequence of (target, lead, helper) visits from the start state.
+
+        Parameters
+        ----------
+        sequence : sequence of (int, int, int)
+            The visits, in order. Need not cover every target (a partial sequence).
+
+        Returns
+        -------
+        list of Visit
+            One per visit; their ``reward`` fields sum to the sequence's value.
+        """
+        pos = np.array(self.vehicle_positions, dtype=float)
+        t = self.start_time
+        out = []
+        for j, a, b in sequence:
+            v, pos = self.visit(pos, t, int(j), int(a), int(b))
+            t = v.time
+            out.append(v)
+        return out
+
+    def kernel_arrays(self) -> KernelArrays:
+        """The model as contiguous float64/int64 arrays, in the order the kernels take them.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            vehicle_positions, speeds, start_time (a float), target_positions, r_max, deadline,
+            alpha, beta, d_star, p_max, p_min, pairs.
+        """
+        f = np.ascontiguousarray
+        return (
+            f(self.vehicle_positions, dtype=np.float64), f(self.speeds, dtype=np.float64),
+            float(self.start_time), f(self.target_positions, dtype=np.float64).reshape(-1, 2),
+            f(self.r_max, dtype=np.float64), f(self.deadline, dtype=np.float64),
+            f(self.alpha, dtype=np.float64), f(self.beta, dtype=np.float64),
+            f(self.d_star, dtype=np.float64), f(self.p_max, dtype=np.float64),
+            f(self.p_min, dtype=np.float64), f(self.pairs, dtype=np.int64),
+        )
+
+
+def t_plus(t0: float, offsets: np.ndarray) -> np.ndarray:
+    """``t0 + offsets`` as float64 (kept as one function so every bound adds times alike).
+
+    Parameters
+    ----------
+    t0 : float
+        Start time.
+    offsets : numpy.ndarray
+        Durations.
+
+    Returns
+    -------
+    numpy.ndarray
+        Absolute times.
+    """
+    return float(t0) + np.asarray(offsets, dtype=float)
+
+
+def _dist(p: np.ndarray, q: np.ndarray) -> float:
+    # The same expression as the compiled kernels, so a replay matches them to the last bit
+    # (np.hypot rounds differently).
+    dx = float(p[0]) - float(q[0])
+    dy = float(p[1]) - float(q[1])
+    return math.sqrt(dx * dx + dy * dy)
+
+
+def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    diff = np.asarray(a, dtype=float)[:, None, :] - np.asarray(b, dtype=float)[None, :, :]
+    return np.sqrt(diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1])
+
+
+def step_model(scenario: Scenario, time: float = 0.0, positions: Any = None,
+               targets: Sequence[int] | np.ndarray | None = None) -> StepModel:
+    """Build the step model of a scenario (default: the paper's, from t = 0).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission.
+    time : float
+        Start instant t0 (default 0). Vehicles alive at t0 (``fails_at`` unset or > t0) are the
+        model's vehicles; later failures are ignored (noted).
+    positions : array_like, optional
+        Positions of *all* the scenario's vehicles at t0, shape (M, 2); default their initial
+        positions.
+    targets : sequence of int or numpy.ndarray, optional
+        Scenario indices of the targets to include; default every target with
+        ``appears_at <= t0``. Targets appearing later are excluded (noted).
+
+    Returns
+    -------
+    StepModel
+        The model.
+
+    Raises
+    ------
+    ScenarioError
+        If fewer than two vehicles are alive at t0 (the rendezvous needs a lead and a helper).
+    """
+    t0 = float(time)
+    if not math.isfinite(t0) or t0 < 0:
+        raise ScenarioError("time", f"start time must be finite and >= 0, got {time!r}")
+    appears = scenario.target_array("appears_at")
+    if targets is None:
+        tj = np.flatnonzero(appears <= t0)
+    else:
+        tj = np.asarray(list(targets), dtype=np.int64)
+        if tj.size and (tj.min() < 0 or tj.max() >= len(scenario.targets)):
+            raise ScenarioError("targets", "target index out of range")
+    excluded = tuple(scenario.target_ids[k] for k in np.flatnonzero(appears > t0))
+    fail = scenario.fail_times
+    vi = np.flatnonzero(fail > t0)
+    if vi.size < 2:
+        raise ScenarioError(
+            "vehicles",
+            f"the step-model bounds need at least 2 vehicles alive at t = {t0:g} (a lead and a "
+            f"helper per visit); got {vi.size}",
+        )
+    notes = []
+    failed_now = [scenario.vehicle_ids[i] for i in np.flatnonzero(fail <= t0)]
+    if failed_now:
+        notes.append(f"vehicles failed by t = {t0:g} are left out: {', '.join(failed_now)}")
+    later = [scenario.vehicle_ids[i] for i in vi if math.isfinite(fail[i])]
+    if later:
+        notes.append(f"later failures are ignored: {', '.join(later)}")
+    pos = scenario.vehicle_positions if positions is None else np.asarray(positions, dtype=float)
+    if pos.shape != (len(scenario.vehicles), 2) or not np.all(np.isfinite(pos)):
+        raise ScenarioError("positions", f"must be finite, shape ({len(scenario.vehicles)}, 2)")
+    cap = scenario.capture_table
+    sub = np.ix_(tj, vi, vi)
+
+    def tarr(name: str) -> np.ndarray:
+        return np.array(scenario.target_array(name)[tj], dtype=float)
+
+    return StepModel(
+        start_time=t0,
+        vehicle_positions=np.array(pos[vi], dtype=float),
+        speeds=np.array(scenario.speeds[vi], dtype=float),
+        target_positions=np.array(scenario.target_positions[tj], dtype=float).reshape(-1, 2),
+        r_max=tarr("reward"),
+        deadline=tarr("deadline"),
+        alpha=tarr("alpha"),
+        beta=tarr("beta"),
+        d_star=np.array(cap.d_star[sub], dtype=float),
+        p_max=np.array(cap.p_max[sub], dtype=float),
+        p_min=np.array(cap.p_min[sub], dtype=float),
+        vehicle_ids=tuple(scenario.vehicle_ids[i] for i in vi),
+        target_ids=tuple(scenario.target_ids[k] for k in tj),
+        excluded_targets=excluded if targets is None else (),
+        notes=tuple(notes),
+    )

@@ -1,0 +1,98 @@
+"""``crh-opt bound``, run as a user would (a subprocess per call)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from conftest import SCENARIOS, make_doc, target, vehicle
+
+FIG4 = str(SCENARIOS / "paper_fig4.json")
+
+
+def cli(*args: str) -> subprocess.CompletedProcess[str]:
+    """Run ``python -m crh_opt ARGS`` and capture its output."""
+    return subprocess.run([sys.executable, "-m", "crh_opt", *args], capture_output=True,
+                          text=True, timeout=300, check=False)
+
+
+def write(tmp_path: Path, doc: dict[str, object], name: str = "s.json") -> str:
+    """Write a scenario document and return its path."""
+    path = tmp_path / name
+    path.write_text(json.dumps(doc))
+    return str(path)
+
+
+def assert_clean_error(proc: subprocess.CompletedProcess[str], *words: str) -> None:
+    """Exit 2, one line on stderr naming the problem, no traceback."""
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+def test_bound_exhaustive_json() -> None:
+    """--method exhaustive --json prints one crh-bound/1 document (nothing else on stdout:
+    solver banners would break it) with the best sequence and both completion times."""
+    proc = cli("bound", FIG4, "--method", "exhaustive", "--json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["format"] == "crh-bound/1" and doc["method"] == "exhaustive"
+    assert doc["status"] == "ok: excludes emerging targets t7, t8"
+    assert len(doc["sequence"]) == 6 and doc["excluded_targets"] == ["t7", "t8"]
+    assert abs(sum(v["reward"] for v in doc["sequence"]) - doc["bound"]) < 1e-9
+    assert doc["completion_time_of_best"] == doc["sequence"][-1]["time"]
+    assert doc["time_lower_bound"] <= doc["min_completion_time"] <= doc[
+        "completion_time_of_best"]
+
+
+def test_bound_all_json() -> None:
+    """--method all runs every method on one model and reports the tightest valid bound."""
+    proc = cli("bound", FIG4, "--json", "--no-timing")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    methods = [r["method"] for r in doc["results"]]
+    assert methods == ["exhaustive", "assignment", "lp"]
+    bounds = {r["method"]: r["bound"] for r in doc["results"]}
+    assert doc["bound"] == min(bounds.values()) == bounds["exhaustive"]
+    assert bounds["lp"] <= bounds["assignment"] + 1e-6
+    assert doc["elapsed_s"] is None and all(r["elapsed_s"] is None for r in doc["results"])
+
+
+def test_bound_text_and_too_large(tmp_path: Path) -> None:
+    """Text output names the method and status; too many targets for exhaustive search is a
+    status (exit 0), not a hang."""
+    targets = [target(f"t{k}", float(k % 7) * 3, float(k // 7) * 3) for k in range(20)]
+    path = write(tmp_path, make_doc(targets=targets))
+    proc = cli("bound", path, "--method", "exhaustive", "--max-targets", "10")
+    assert proc.returncode == 0, proc.stderr
+    assert "too_large: 20 targets exceed max_targets = 10" in proc.stdout
+    proc = cli("bound", path, "--method", "assignment")
+    assert proc.returncode == 0 and proc.stdout.startswith("assignment: bound ")
+
+
+def test_bound_bad_input_is_one_line(tmp_path: Path) -> None:
+    """Bad method, bad time limit and a one-vehicle scenario: exit 2, one clear line."""
+    assert_clean_error(cli("bound", FIG4, "--method", "bogus"), "--method", "bogus")
+    assert_clean_error(cli("bound", FIG4, "--time-limit", "-1"), "--time-limit")
+    one = write(tmp_path, make_doc(vehicles=[vehicle("v1", 0, 0)]))
+    assert_clean_error(cli("bound", one), "vehicles", "at least 2 vehicles")
+    assert_clean_error(cli("bound", str(tmp_path / "missing.json")), "missing.json")
+
+
+def test_bound_command_imports_nothing_heavy() -> None:
+    """Building the ``bound`` parser imports none of ortools, cvxpy, networkx or numba, so
+    ``crh-opt --help`` stays fast."""
+    code = (
+        "import argparse, sys\n"
+        "import bounds.command as c\n"
+        "c.configure(argparse.ArgumentParser())\n"
+        "print([m for m in ('ortools', 'cvxpy', 'networkx', 'numba') if m in sys.modules])\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
