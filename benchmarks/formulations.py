@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from crh_opt.fileio import atomic_write_text  # noqa: E402
-from crh_opt.sweep import expand, read_rows, run_sweep  # noqa: E402
+from crh_opt.sweep import code_version, expand, read_rows, run_sweep  # noqa: E402
 from crh_opt.sweep_report import markdown, summarize, write_report  # noqa: E402
 
 FORMULATIONS = ["paper", "consistent", "turn-cost", "turn-cost:turn_weight=3", "wait",
@@ -116,9 +116,9 @@ def main(argv: list[str] | None = None) -> int:
                          policies=[pol])]
     stats_b = run_sweep(b, b_path, workers=args.workers)
     rows_a, rows_b = read_rows(a_path), read_rows(b_path)
-    keys_a = {t.key(rows_a[0]["code_version"]) for t in a} if rows_a else set()
+    version = code_version()  # report only this code's rows, even if the files hold older ones
+    keys_a, keys_b = {t.key(version) for t in a}, {t.key(version) for t in b}
     rows_a = [r for r in rows_a if r["key"] in keys_a]
-    keys_b = {t.key(rows_b[0]["code_version"]) for t in b} if rows_b else set()
     rows_b = [r for r in rows_b if r["key"] in keys_b]
     extra = [
         *_verdicts(rows_a),
@@ -126,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
         "## Per formulation and policy, all families", "",
         markdown(summarize(rows_b), "Policy sweep (no bound: emerging targets are outside the "
                  "step model)", command).split("\n", 3)[3],
-        f"Throughput: formulation sweep {stats_a.ran} missions in {stats_a.elapsed_s:.1f} s, "
+        f"Code version: `{version}`. Throughput: formulation sweep {stats_a.ran} missions in "
+        f"{stats_a.elapsed_s:.1f} s, "
         f"policy sweep {stats_b.ran} in {stats_b.elapsed_s:.1f} s (2 worker processes; 0 means "
         "every row was already in the sweep file). Sweep files: `reports/sweeps/`.",
     ]
