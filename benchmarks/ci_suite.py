@@ -129,7 +129,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"improved: {name}: {value:.4f} > baseline {ref:.4f} (update the baseline)")
     for line in failed:
         print(f"REGRESSION {line}", file=sys.stderr)
-    print(f"{len(base) - len(failed)} passed, {len(failed)} failed")
+    print(f"baseline check: {len(base) - len(failed)} figures within tolerance, "
+          f"{len(failed)} regressed")
     return 1 if failed else 0
 
 

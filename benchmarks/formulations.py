@@ -26,7 +26,8 @@ from crh_opt.sweep import code_version, expand, read_rows, run_sweep  # noqa: E4
 from crh_opt.sweep_report import markdown, summarize, write_report  # noqa: E402
 
 FORMULATIONS = ["paper", "consistent", "turn-cost", "turn-cost:turn_weight=3", "wait",
-                "lookahead", "lookahead:discount=0.8", "recommended"]
+                "lookahead", "lookahead:discount=0.8", "lookahead-visits",
+                "lookahead-visits:lookahead_exact=3", "recommended"]
 POLICY_FAMILIES = ["m2n6-emerging", "m3n6-failures", "m2n6-emerging-failures"]
 POLICIES = [("crh", "paper"), ("crh", "recommended"), ("assignment", "-")]
 
@@ -53,6 +54,24 @@ def _verdicts(rows: list[dict]) -> list[str]:
                      f"{statistics.fmean(times):.4f} | {max(times):.4f} | {100 * share:.1f} % | "
                      f"{verdict} |")
     return [*lines, ""]
+
+
+def _choice(rows: list[dict]) -> list[str]:
+    """Which formulation the measurement picks, and what `recommended` currently is."""
+    from crh_opt.formulations import FORMULATIONS as REGISTRY
+
+    groups = [g for g in summarize(rows) if g["reward_ratio"]["n"]]
+    ranked = sorted(groups, key=lambda g: (g["reward_ratio"]["min"] >= 0.85,
+                                           g["reward_ratio"]["mean"]), reverse=True)
+    best = next((g for g in ranked if g["formulation"] != "recommended"), None)
+    rec = REGISTRY["recommended"]
+    lines = ["## Choice of `recommended`", "",
+             f"`recommended` is currently: {rec.description} Ranking the other formulations "
+             "by (worst mission >= 0.85, then mean reward/bound), the best is "
+             f"`{best['formulation'] if best else '-'}` (mean "
+             f"{best['reward_ratio']['mean']:.4f}, worst {best['reward_ratio']['min']:.4f})."
+             if best else "", ""]
+    return lines
 
 
 def _policy_table(rows: list[dict]) -> list[str]:
@@ -122,6 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     rows_b = [r for r in rows_b if r["key"] in keys_b]
     extra = [
         *_verdicts(rows_a),
+        *_choice(rows_a),
         *_policy_table(rows_b),
         "## Per formulation and policy, all families", "",
         markdown(summarize(rows_b), "Policy sweep (no bound: emerging targets are outside the "

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from crh_opt.errors import OptionError
+from crh_opt.options import build_options
 
 T = TypeVar("T")
 
@@ -112,14 +112,14 @@ class LPOptions:
 
 
 def build(cls: type[T], values: Mapping[str, Any] | None, method: str) -> T:
-    """Instantiate an options dataclass from a mapping, naming unknown keys in the error.
+    """Instantiate a method's options dataclass (`crh_opt.options.build_options`).
 
     Parameters
     ----------
     cls : type
         The options dataclass.
     values : Mapping, optional
-        Option values (typed).
+        Option values (typed, or strings converted by field type).
     method : str
         Method name, for messages.
 
@@ -128,10 +128,4 @@ def build(cls: type[T], values: Mapping[str, Any] | None, method: str) -> T:
     object
         The validated options.
     """
-    values = dict(values or {})
-    known = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise OptionError(f"bound {method}: unknown option {unknown[0]!r} "
-                          f"(options: {', '.join(sorted(known))})")
-    return cls(**values)
+    return build_options(cls, values, f"bound {method}")

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from crh_opt.errors import OptionError
+from crh_opt.options import convert, field_types
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,10 @@ class Formulation:
         Targets the continuation enumerates visiting orders over (nearest first).
     discount : float
         Weight of the continuation value in the lookahead objective.
+    in_horizon : bool
+        With the lookahead: a target that a vehicle's planned segment enters before
+        t_k + H_k is captured then, so it must be the first target scored. Without this the
+        lookahead can plan a route straight through another target's disk and lose it.
     min_step : float
         Smallest action horizon the controller applies (time units). With (11) and (13) the step is
         already at least ``min(r / 2, s_min / V_max)`` away from targets; this floor guarantees
@@ -59,6 +64,7 @@ class Formulation:
     lookahead: bool = False
     lookahead_exact: int = 5
     discount: float = 1.0
+    in_horizon: bool = False
     min_step: float = 1e-6
 
     def __post_init__(self) -> None:
@@ -130,12 +136,19 @@ FORMULATIONS: dict[str, Formulation] = {
         capture_timing="boundary",
         lookahead=True,
     ),
+    "lookahead-visits": Formulation(
+        "lookahead-visits",
+        "Lookahead that also counts the visits made on the way (no route through a disk).",
+        capture_timing="boundary",
+        lookahead=True,
+        in_horizon=True,
+    ),
 }
 # The toolkit's best formulation, chosen by measurement (reports/formulations.md).
 FORMULATIONS["recommended"] = dataclasses.replace(
-    FORMULATIONS["lookahead"],
+    FORMULATIONS["lookahead-visits"],
     name="recommended",
-    description="The toolkit's best measured formulation: currently `lookahead` "
+    description="The toolkit's best measured formulation: currently `lookahead-visits` "
     "(see reports/formulations.md).",
 )
 
@@ -165,7 +178,7 @@ def get_formulation(name: str) -> Formulation:
         raise OptionError(f"unknown formulation {base_name!r} (choose from {choices})") from None
     if not overrides:
         return base
-    kinds = {f.name: f.type for f in dataclasses.fields(Formulation)}
+    kinds = field_types(Formulation)
     changes: dict[str, object] = {"name": name}
     for item in overrides.split(","):
         key, sep, raw = item.partition("=")
@@ -174,20 +187,5 @@ def get_formulation(name: str) -> Formulation:
             allowed = ", ".join(k for k in kinds if k not in ("name", "description"))
             raise OptionError(f"formulation {name!r}: bad override {item!r} (KEY=VALUE with KEY "
                               f"one of {allowed})")
-        changes[key] = _convert(raw.strip(), str(kinds[key]), name, key)
+        changes[key] = convert(raw.strip(), kinds[key], f"formulation {name!r}: {key}")
     return dataclasses.replace(base, **changes)  # type: ignore[arg-type]
-
-
-def _convert(raw: str, kind: str, name: str, key: str) -> object:
-    try:
-        if kind == "bool":
-            if raw.lower() not in ("true", "false", "1", "0"):
-                raise ValueError
-            return raw.lower() in ("true", "1")
-        if kind == "int":
-            return int(raw)
-        if kind == "float":
-            return float(raw)
-        return raw
-    except ValueError:
-        raise OptionError(f"formulation {name!r}: {key}={raw!r} is not a valid {kind}") from None

@@ -106,7 +106,11 @@ class TargetTerm:
 
 
 def evaluate_positions(
-    positions: np.ndarray, speeds: np.ndarray, time: float, targets: TargetArrays
+    positions: np.ndarray,
+    speeds: np.ndarray,
+    time: float,
+    targets: TargetArrays,
+    forced: np.ndarray | None = None,
 ) -> np.ndarray:
     """Total expected reward J at a batch of vehicle configurations.
 
@@ -120,6 +124,10 @@ def evaluate_positions(
         The instant the positions refer to (t_k + H_k in P_k).
     targets : TargetArrays
         The targets to score.
+    forced : numpy.ndarray, optional
+        Shape (B, N): targets visited on the way to ``positions`` (lookahead only). When a
+        configuration has any, its first target must be one of them: the max over first
+        targets is restricted to those.
 
     Returns
     -------
@@ -136,7 +144,11 @@ def evaluate_positions(
     speeds = np.asarray(speeds, dtype=float)
     together = tau + np.where(np.isfinite(dist), dist, 0.0) / speeds[helper]
     cont = targets.continuation
-    return (r * p + cont.discount * cont.at(together)).max(axis=-1, initial=0.0)
+    value = r * p + cont.discount * cont.at(together)
+    if forced is not None:
+        hit = forced.any(axis=-1, keepdims=True)
+        value = np.where(hit & ~forced, -np.inf, value)
+    return value.max(axis=-1, initial=0.0)
 
 
 def evaluate_terms(

@@ -69,6 +69,7 @@ def trajectory_figure(scenario: Scenario, result: MissionResult) -> Figure:
         if c is not None:
             label += f"\ncaptured t={c.time:.1f}, p={c.probability:.2f}"
         ax.annotate(label, t.position, fontsize=7, xytext=(6, 4), textcoords="offset points")
+    ax.margins(0.08)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x")
     ax.set_ylabel("y")

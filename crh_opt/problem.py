@@ -47,6 +47,10 @@ class PkProblem:
         The active targets' data (capture parameters restricted to the alive vehicles).
     turn_weight : float
         Weight of the direction-change cost (0 in the paper's formulation).
+    in_horizon : bool
+        Count the visits the headings make on the way, before t_k + H_k: a target whose disk a
+        vehicle's segment [x_i(t_k), x_i(t_k + H_k)] enters is captured then, so (with the
+        lookahead) it must be the first target scored (see `crh_opt.objective`).
     formulation : str
         Name of the formulation that posed the problem.
     """
@@ -62,6 +66,7 @@ class PkProblem:
     targets: TargetArrays
     turn_weight: float = 0.0
     formulation: str = "paper"
+    in_horizon: bool = False
     _evaluations: list[int] = field(default_factory=lambda: [0], repr=False)
 
     @property
@@ -111,12 +116,36 @@ class PkProblem:
         """
         u = np.atleast_2d(np.asarray(headings, dtype=float))
         self._evaluations[0] += u.shape[0]
-        value = evaluate_positions(
-            self.project(u), self.speeds, self.time + self.horizon, self.targets
-        )
+        ends = self.project(u)
+        forced = self.entered(ends) if self.in_horizon else None
+        value = evaluate_positions(ends, self.speeds, self.time + self.horizon, self.targets,
+                                   forced=forced)
         if self.turn_weight:
             value = value - self.turn_weight * (1.0 - np.cos(u - self.headings)).sum(axis=-1)
         return np.asarray(value, dtype=float).reshape(u.shape[0])
+
+    def entered(self, ends: np.ndarray) -> np.ndarray:
+        """Which targets some vehicle's planned segment enters, shape (B, N).
+
+        Parameters
+        ----------
+        ends : numpy.ndarray
+            Projected positions, shape (B, M, 2).
+
+        Returns
+        -------
+        numpy.ndarray
+            True where the segment from ``positions`` to ``ends`` of any vehicle comes within
+            s_j of y_j (closest approach of the segment, exact).
+        """
+        x = self.positions[None, :, None, :]
+        d = (ends - self.positions)[:, :, None, :]
+        rel = self.targets.positions[None, None, :, :] - x
+        length2 = np.maximum((d * d).sum(-1), 1e-300)
+        s = np.clip((rel * d).sum(-1) / length2, 0.0, 1.0)
+        gap = rel - s[..., None] * d
+        near = np.sqrt((gap * gap).sum(-1)) <= self.targets.size
+        return np.asarray(near.any(axis=1))
 
     def objective(self, headings: np.ndarray) -> float:
         """The formulation's objective at one heading vector (for ``paper``: J of (7)-(9)).
@@ -301,4 +330,5 @@ def build_problem(
         targets=targets,
         turn_weight=formulation.turn_weight,
         formulation=formulation.name,
+        in_horizon=formulation.in_horizon,
     )

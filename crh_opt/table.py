@@ -119,7 +119,11 @@ def markdown(rows: Sequence[dict[str, Any]], command: str) -> str:
         lines.append("| " + " | ".join(cells) + f" | {r['bound_method']} ({r['bound_status']}) | "
                      f"{r['solve_time_s']:.3f} |")
     lines += ["", "ES time lower bound: least completion time over all visiting sequences of the "
-              "step model (the paper's). CRH time: time of the last capture.", ""]
+              "step model (the paper's). CRH time: time of the last capture. A ratio above 1 is "
+              "possible: like the paper's, the bound is approximate, an optimum over the "
+              "step-probability model with the helper flying straight, while the simulated "
+              "capture uses the continuous g of (5), which still pays beyond d*, and the "
+              "vehicles are not held to the model's straight flights.", ""]
     return "\n".join(lines) + "\n"
 
 

@@ -53,6 +53,10 @@ class GridOptions:
     max_product : int
         Largest full product scored exhaustively; beyond it, pairwise coordinate ascent. The
         default covers M = 3 at the default resolution (373,248 cells).
+    slow_max_product : int
+        The same limit when the factored kernel cannot model the problem (lookahead, visits on
+        the way) and every cell costs a full evaluation of J: M = 3 then takes pairwise ascent,
+        0.02 s per P_k instead of 0.5 s for the full 373,248 cells.
     sweeps : int
         Maximum coordinate-ascent sweeps.
     refine : int
@@ -63,6 +67,7 @@ class GridOptions:
 
     resolution: int = 72
     max_product: int = 1_000_000
+    slow_max_product: int = 20_000
     sweeps: int = 50
     refine: int = 0
     kernel: bool = True
@@ -70,6 +75,7 @@ class GridOptions:
     def __post_init__(self) -> None:
         require(self.resolution >= 4, "grid", f"resolution must be >= 4, got {self.resolution}")
         require(self.max_product >= 1, "grid", "max_product must be >= 1")
+        require(self.slow_max_product >= 1, "grid", "slow_max_product must be >= 1")
         require(self.sweeps >= 1, "grid", "sweeps must be >= 1")
         require(0 <= self.refine <= 40, "grid", f"refine must be in [0, 40], got {self.refine}")
 
@@ -160,7 +166,10 @@ class GridSolver:
         started = time.perf_counter()
         m, res = problem.num_vehicles, self.options.resolution
         scorer = _Scorer(problem, self.angles, self.options.kernel)
-        if res**m <= self.options.max_product:
+        limit = self.options.max_product
+        if scorer.kernel != "factored":
+            limit = min(limit, self.options.slow_max_product)
+        if res**m <= limit:
             full = np.tile(np.arange(res, dtype=np.int64), (m, 1))
             value, idx = scorer.best(full, np.full(m, res, dtype=np.int64))
             strategy = "product"

@@ -2,39 +2,20 @@
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Iterable, Mapping
-from typing import Any, TypeVar, get_type_hints
+from collections.abc import Mapping
+from typing import Any, TypeVar
 
 from crh_opt.errors import OptionError
+from crh_opt.options import build_options as _build
+from crh_opt.options import parse_pairs
+
+__all__ = ["build_options", "parse_pairs", "require"]
 
 T = TypeVar("T")
 
 
-def parse_pairs(pairs: Iterable[str]) -> dict[str, str]:
-    """Split ``KEY=VALUE`` strings (the ``--solver-opt`` arguments) into a dict.
-
-    Parameters
-    ----------
-    pairs : iterable of str
-        Each ``KEY=VALUE``.
-
-    Returns
-    -------
-    dict
-        Keys to raw string values.
-    """
-    out: dict[str, str] = {}
-    for item in pairs:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise OptionError(f"--solver-opt {item!r}: expected KEY=VALUE")
-        out[key.strip()] = value.strip()
-    return out
-
-
 def build_options(cls: type[T], values: Mapping[str, Any], solver: str) -> T:
-    """Instantiate the options dataclass ``cls`` from raw values, converting strings by type.
+    """Instantiate a solver's options dataclass from raw values (`crh_opt.options`).
 
     Parameters
     ----------
@@ -50,42 +31,7 @@ def build_options(cls: type[T], values: Mapping[str, Any], solver: str) -> T:
     object
         The options instance (its ``__post_init__`` validates ranges).
     """
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    hints = get_type_hints(cls)
-    kwargs: dict[str, Any] = {}
-    for key, raw in values.items():
-        if key not in fields:
-            known = ", ".join(fields) or "none"
-            raise OptionError(f"solver {solver}: unknown option {key!r} (options: {known})")
-        kwargs[key] = _convert(raw, hints[key], f"solver {solver}: option {key}")
-    try:
-        return cls(**kwargs)
-    except OptionError:
-        raise
-    except (TypeError, ValueError) as exc:
-        raise OptionError(f"solver {solver}: {exc}") from None
-
-
-def _convert(raw: Any, kind: Any, where: str) -> Any:
-    if not isinstance(raw, str):
-        return raw
-    try:
-        if kind is bool:
-            low = raw.lower()
-            if low in ("1", "true", "yes", "on"):
-                return True
-            if low in ("0", "false", "no", "off"):
-                return False
-            raise ValueError
-        if kind is int:
-            return int(raw)
-        if kind is float:
-            value = float(raw)
-            return value
-        return raw
-    except ValueError:
-        name = getattr(kind, "__name__", str(kind))
-        raise OptionError(f"{where}: {raw!r} is not a valid {name}") from None
+    return _build(cls, values, f"solver {solver}")
 
 
 def require(condition: bool, solver: str, message: str) -> None:

@@ -138,3 +138,27 @@ def test_overrides_derive_a_validated_formulation() -> None:
             get_formulation(bad)
     sc = make_scenario(controller={"formulation": "wait:capture_timing=center"})
     assert sc.controller.formulation == "wait:capture_timing=center"
+
+
+def test_in_horizon_visit_forces_the_first_target() -> None:
+    """A route through another target's disk captures it first; lookahead-visits scores that."""
+    # v2 flies east through target "on_the_way" (p there is ~0: v1 is far) towards "goal".
+    sc = make_scenario(
+        vehicles=[vehicle("v1", 0, 30), vehicle("v2", 0, 0)],
+        targets=[target("on_the_way", 6, 0, size=0.5), target("goal", 40, 0)],
+    )
+    plain, visits = _problem(sc, "lookahead"), _problem(sc, "lookahead-visits")
+    u = np.array([-np.pi / 2, 0.0])
+    ends = visits.project(u[None, :])
+    assert visits.entered(ends).tolist() == [[True, False]]
+    terms = _problem(sc, "consistent").terms(u)
+    cont = visits.targets.continuation
+    assert cont is not None
+    together = np.array([t.tau + t.distance / 1.0 for t in terms])
+    first = terms[0].value + cont.at(together)[0]
+    assert visits.objective(u) == pytest.approx(first, rel=1e-12)
+    assert plain.objective(u) >= visits.objective(u)
+    # Headings that miss every disk score the same under both.
+    v = np.array([-np.pi / 2, 0.3])
+    assert not visits.entered(visits.project(v[None, :])).any()
+    assert visits.objective(v) == pytest.approx(plain.objective(v), rel=1e-12)

@@ -101,9 +101,12 @@ def test_factored_kernel_equals_objective_batch(form: str, m: int) -> None:
 @pytest.mark.parametrize("m", MS)
 @pytest.mark.parametrize("form", FORMS)
 def test_pointwise_equals_objective_batch(form: str, m: int) -> None:
-    """The compiled pointwise J equals PkProblem.objective_batch at random headings."""
+    """The compiled pointwise J equals PkProblem.objective_batch at random headings; a
+    formulation it does not model (visits on the way: in_horizon) is declined, and `evaluate`
+    then returns objective_batch itself."""
     problem = posed(5, m, form)
-    assert pointwise.supported(problem)
+    models_it = not get_formulation(form).in_horizon
+    assert pointwise.supported(problem) == models_it
     u = np.random.default_rng(9).uniform(-4, 4, (300, m))
     np.testing.assert_allclose(pointwise.evaluate(problem, u), problem.objective_batch(u),
                                rtol=1e-12, atol=1e-10)
