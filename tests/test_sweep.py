@@ -82,7 +82,7 @@ def test_dask_worker_killed_midway_has_its_tasks_retried(tmp_path: Path) -> None
     out = tmp_path / "dask.jsonl"
     tasks = expand(["m2n4"], range(10), solver_options={"resolution": "36"})
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
         pids = list(client.run(os.getpid).values())
         killed: list[int] = []
 
