@@ -130,7 +130,8 @@ class CRHController:
         result = _safe_solve(self.solver, problem)
         status, fallback = "ok", False
         if not result.ok and self.fallback is not None:
-            status, fallback = result.status, True
+            status = result.status if result.status != "ok" else "failed: non-finite result"
+            fallback = True
             result = _safe_solve(self.fallback, problem)
         if not result.ok:
             # Nothing usable: hold the current headings for one action horizon; the mission goes on.

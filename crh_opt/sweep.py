@@ -363,7 +363,7 @@ def _execute(tasks: Sequence[Task], workers: int, scheduler: str | None,
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address=":0")
     client = Client(scheduler if scheduler is not None else cluster)
     try:
         yield from _submit(client, tasks, retries)

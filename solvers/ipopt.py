@@ -81,6 +81,9 @@ class IpoptOptions:
         `solvers.pointwise`); removes the smoothing bias where the optimum sits on a kink.
     keep_best : bool
         Return the best-by-true-J of the start and the stage results, not just the last stage.
+    max_cpu_time : float
+        IPOPT's CPU-time limit per stage, seconds (0: none). A stage that hits it returns
+        ``Maximum_CpuTime_Exceeded``: the result is a failure and the controller falls back.
     """
 
     temperature: float = 0.3
@@ -92,8 +95,11 @@ class IpoptOptions:
     screen: int = 16
     polish: int = 8
     keep_best: bool = True
+    max_cpu_time: float = 0.0
 
     def __post_init__(self) -> None:
+        require(self.max_cpu_time >= 0.0 and math.isfinite(self.max_cpu_time), "ipopt",
+                f"max_cpu_time must be >= 0, got {self.max_cpu_time}")
         require(self.temperature > 0.0 and math.isfinite(self.temperature), "ipopt",
                 f"temperature must be a positive number, got {self.temperature}")
         require(0.0 < self.final_temperature <= self.temperature, "ipopt",
@@ -115,7 +121,8 @@ class IpoptOptions:
 
 
 @functools.lru_cache(maxsize=64)
-def _compiled(m: int, n: int, max_iter: int, tol: float) -> tuple[SmoothModel, ca.Function]:
+def _compiled(m: int, n: int, max_iter: int, tol: float,
+              max_cpu_time: float = 0.0) -> tuple[SmoothModel, ca.Function]:
     """The smoothed model and its nlpsol for one structure (built once per process)."""
     # CasADi is imported on first use: the command line loads every solver module.
     import casadi as ca
@@ -132,6 +139,8 @@ def _compiled(m: int, n: int, max_iter: int, tol: float) -> tuple[SmoothModel, c
         "ipopt.tol": tol,
         "ipopt.acceptable_tol": max(tol, 1e-6),
     }
+    if max_cpu_time > 0.0:
+        opts["ipopt.max_cpu_time"] = max_cpu_time
     nlp = {"x": model.u, "p": model.p, "f": -model.value * model.scale}
     return model, ca.nlpsol(f"pk_ipopt_{m}x{n}", "ipopt", nlp, opts)
 
@@ -176,7 +185,7 @@ class IpoptSolver:
             ``(SmoothModel, casadi nlpsol Function, built)``.
         """
         key = (problem.num_vehicles, problem.num_targets, self.options.max_iter,
-               self.options.tol)
+               self.options.tol, self.options.max_cpu_time)
         hits = _compiled.cache_info().hits
         model, solver = _compiled(*key)
         return model, solver, _compiled.cache_info().hits == hits

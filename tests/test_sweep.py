@@ -126,3 +126,21 @@ def test_summary_numbers_equal_the_rows(tmp_path: Path) -> None:
     assert "Command: `cmd`" in md and f"{summary[0]['reward_ratio']['mean']:.3f}" in md
     assert (tmp_path / "rep.png").stat().st_size > 1000
     assert summarize([]) == []
+
+
+def test_cli_sweep_runs_unchanged_on_an_existing_cluster(tmp_path: Path) -> None:
+    """``crh-opt sweep --scheduler ADDRESS`` submits to a running dask.distributed cluster."""
+    from dask.distributed import LocalCluster
+
+    out = tmp_path / "cluster.jsonl"
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=":0") as cluster:
+        cmd = _sweep_cmd(out, "0:4")
+        cmd[cmd.index("--workers") + 1] = "2"  # ignored with --scheduler
+        proc = subprocess.run([*cmd, "--scheduler", cluster.scheduler_address,
+                               "--report", str(tmp_path / "rep")], capture_output=True,
+                              text=True, timeout=300, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(r["seed"] for r in read_rows(out)) == [0, 1, 2, 3]
+    assert "ran 4" in proc.stdout
+    assert (tmp_path / "rep.md").read_text().startswith("# Sweep summary")
