@@ -164,25 +164,26 @@ def _plot(rows: Sequence[dict[str, Any]], summary: Sequence[dict[str, Any]], pat
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(10, 4.2), layout="constrained")
+    fig = Figure(figsize=(10, 5.0), layout="constrained")
     FigureCanvasAgg(fig)
     ax1, ax2 = fig.subplots(1, 2)
     labels, data = [], []
     for g in summary:
-        xs = [r["reward_ratio"] for r in rows if r.get("reward_ratio") is not None
-              and all(str(r.get(k)) == g[k] for k in GROUP_KEYS)]
-        if xs:
-            labels.append(f"{g['formulation']}\n{g['policy']}/{g['solver']}\n{g['family']}")
-            data.append(xs)
-            ax2.scatter([r["bound"] for r in rows if r.get("reward_ratio") is not None
-                         and all(str(r.get(k)) == g[k] for k in GROUP_KEYS)],
-                        [r["reward"] for r in rows if r.get("reward_ratio") is not None
-                         and all(str(r.get(k)) == g[k] for k in GROUP_KEYS)],
-                        s=8, alpha=0.6, label=labels[-1].replace("\n", " "))
+        members = [r for r in rows if r.get("reward_ratio") is not None
+                   and all(str(r.get(k)) == g[k] for k in GROUP_KEYS)]
+        if not members:
+            continue
+        label = f"{g['formulation']} {g['policy']} {g['family']}"
+        labels.append(label)
+        data.append([r["reward_ratio"] for r in members])
+        ax2.scatter([r["bound"] for r in members], [r["reward"] for r in members], s=8,
+                    alpha=0.6, label=label)
     ax1.boxplot(data, tick_labels=labels)
     ax1.axhline(1.0, color="k", lw=0.8, ls=":")
     ax1.set_ylabel("CRH reward / bound")
-    ax1.tick_params(axis="x", labelsize=6)
+    ax1.tick_params(axis="x", labelsize=6, labelrotation=35)
+    for tick in ax1.get_xticklabels():
+        tick.set_horizontalalignment("right")
     lim = max((r["bound"] for r in rows if r.get("bound")), default=1.0)
     ax2.plot([0, lim], [0, lim], "k:", lw=0.8)
     ax2.set_xlabel("bound")
