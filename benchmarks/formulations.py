@@ -28,7 +28,7 @@ from crh_opt.sweep_report import markdown, summarize, write_report  # noqa: E402
 FORMULATIONS = ["paper", "consistent", "turn-cost", "turn-cost:turn_weight=3", "wait",
                 "lookahead", "lookahead:discount=0.8", "lookahead-visits",
                 "lookahead-visits:lookahead_exact=3", "recommended"]
-POLICY_FAMILIES = ["m2n6-emerging", "m3n6-failures", "m2n6-emerging-failures"]
+POLICY_FAMILIES = ["m2n6-emerging", "m3n6-failures", "m3n6-emerging-failures"]
 POLICIES = [("crh", "paper"), ("crh", "recommended"), ("assignment", "-")]
 
 

@@ -231,7 +231,7 @@ def simulate_policy(
         return simulate(scenario, solver, solver_options, formulation, seed, sample, max_steps)
     if policy != "assignment":
         raise OptionError(f"unknown policy {policy!r} (choose from {', '.join(POLICIES)})")
-    from bounds.policy import AssignmentPolicy
+    from policies.assignment import AssignmentPolicy
 
     sc = _as_scenario(scenario)
     _, sample_rng = _rngs(seed)

@@ -7,6 +7,7 @@ A `Family` is a frozen, validated parameter set; `Family.generate(seed)` draws o
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -169,16 +170,36 @@ def _round(p: np.ndarray) -> list[float]:
     return [round(float(p[0]), 6), round(float(p[1]), 6)]
 
 
+def _team(m: int, n: int, suffix: str = "") -> Family:
+    """A team-scale family: M vehicles, N targets, area 20 sqrt(N/4), T = 400 (issue 14)."""
+    extra: dict[str, Any] = {}
+    if "emerging" in suffix:
+        extra.update(emerging=n // 4, appear_window=(5.0, 100.0))
+    if "failures" in suffix:
+        extra.update(failures=max(1, m // 4), fail_window=(10.0, 100.0))
+    return Family(f"m{m}n{n}{suffix}", vehicles=m, targets=n, area=20.0 * float(np.sqrt(n / 4)),
+                  mission_time=400.0, **extra)
+
+
 FAMILIES: dict[str, Family] = {
     "m2n4": Family("m2n4"),
     "m2n1": Family("m2n1", targets=1),
     "m2n8": Family("m2n8", targets=8, mission_time=200.0),
+    "m2n12": Family("m2n12", targets=12, mission_time=250.0),
     "m2n6-emerging": Family("m2n6-emerging", targets=6, emerging=2, mission_time=150.0),
     "m3n6-failures": Family("m3n6-failures", vehicles=3, targets=6, failures=1,
                             mission_time=150.0),
-    "m2n6-emerging-failures": Family("m2n6-emerging-failures", vehicles=3, targets=6,
+    "m3n6-emerging-failures": Family("m3n6-emerging-failures", vehicles=3, targets=6,
                                      emerging=2, failures=1, mission_time=150.0),
 }
+for _m, _n in ((4, 16), (10, 50), (50, 200)):
+    for _suffix in ("", "-emerging", "-failures", "-emerging-failures"):
+        _fam = _team(_m, _n, _suffix)
+        FAMILIES[_fam.name] = _fam
+
+# Families renamed since sweep files were written under the old name: the old name still loads
+# (with the old name, so that scenario names and resumed sweeps stay the same).
+FAMILY_ALIASES: dict[str, str] = {"m2n6-emerging-failures": "m3n6-emerging-failures"}
 
 
 def get_family(name: str) -> Family:
@@ -194,6 +215,8 @@ def get_family(name: str) -> Family:
     Family
         The family.
     """
+    if name in FAMILY_ALIASES:
+        return dataclasses.replace(FAMILIES[FAMILY_ALIASES[name]], name=name)
     try:
         return FAMILIES[name]
     except KeyError:
