@@ -1,6 +1,6 @@
 """Benchmark of the step-model bounds: values, gaps between methods and times, N = 4 .. 200.
 
-Usage: python benchmarks/bench_bounds.py [--quick] [--seed S] [--out PREFIX]
+Usage: python -m benchmarks.bench_bounds [--quick] [--seed S] [--out PREFIX]
 
 Writes ``PREFIX.md`` and ``PREFIX.json`` (default ``reports/bounds``), the command at the top.
 Every figure comes from the results' own stats (``elapsed_s``, ``evaluations``); the script
@@ -26,17 +26,16 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from bounds import kernels as K
+from bounds.exhaustive import sequence_count
+from bounds.model import StepModel, step_model
+from crh_opt.bounding import compute_bound
+from crh_opt.fileio import atomic_write_text
+from crh_opt.scenario import load_scenario, parse
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-import numpy as np  # noqa: E402
-
-from bounds import compute_bound  # noqa: E402
-from bounds import kernels as K  # noqa: E402
-from bounds.exhaustive import sequence_count  # noqa: E402
-from bounds.model import StepModel, step_model  # noqa: E402
-from crh_opt.fileio import atomic_write_text  # noqa: E402
-from crh_opt.scenario import load_scenario, parse  # noqa: E402
 
 AREA = 20.0
 TARGETS = {
@@ -244,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=2024)
     parser.add_argument("--out", default=str(ROOT / "reports" / "bounds"))
     args = parser.parse_args(argv)
-    command = "python benchmarks/bench_bounds.py" + "".join(
+    command = "python -m benchmarks.bench_bounds" + "".join(
         f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
     jit_s = K.warm_up()
     warm_s = warm_imports()

@@ -1,6 +1,6 @@
 """Time full missions on the shipped scenarios with the default solver (issue 2's 5 s target).
 
-Usage: python benchmarks/bench_simulate.py [--repeat N] [--out reports/simulate]
+Usage: python -m benchmarks.bench_simulate [--repeat N] [--out reports/simulate]
 
 Writes ``OUT.md`` and ``OUT.json`` and prints the figures. Wall time is the whole
 ``crh_opt.simulate`` call in process; solver time is the result's own ``stats.solve_time_s``.
@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--out", default=str(ROOT / "reports" / "simulate"))
     args = ap.parse_args(argv)
-    command = "python benchmarks/bench_simulate.py " + " ".join(argv or sys.argv[1:])
+    command = "python -m benchmarks.bench_simulate " + " ".join(argv or sys.argv[1:])
     rows = []
     for path in sorted((ROOT / "scenarios").glob("*.json")):
         sc = crh_opt.load_scenario(path)

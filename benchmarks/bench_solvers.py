@@ -1,6 +1,6 @@
 """Compare the P_k solvers on seeded random instances posed at states of real missions (issue 3).
 
-Usage: python benchmarks/bench_solvers.py [--quick] [--per-class K] [--seed S] [--out PREFIX]
+Usage: python -m benchmarks.bench_solvers [--quick] [--per-class K] [--seed S] [--out PREFIX]
 
 Instances (`bench_solvers_instances`): M in {2, 3, 4} vehicles, N in {4, 8, 16} active targets,
 each P_k posed at a state drawn from a simulated mission (t = 0 and later). Every solver runs on
@@ -33,12 +33,10 @@ from typing import Any  # noqa: E402
 import numba as nb  # noqa: E402
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_solvers_instances import Instance, make_instances  # noqa: E402
-
+from benchmarks.bench_solvers_instances import Instance, make_instances  # noqa: E402
 from crh_opt.fileio import atomic_write_text  # noqa: E402
 from crh_opt.problem import PkProblem  # noqa: E402
-from solvers import make_solver  # noqa: E402
+from crh_opt.solving import make_solver  # noqa: E402
 from solvers.features import features  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -499,7 +497,7 @@ def main(argv: list[str] | None = None) -> int:
     args.repeats = args.repeats or (2 if args.quick else 5)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    doc = {"command": " ".join(["python benchmarks/bench_solvers.py", *(argv or sys.argv[1:])]),
+    doc = {"command": " ".join(["python -m benchmarks.bench_solvers", *(argv or sys.argv[1:])]),
            "python": platform.python_version()}
     doc.update(run(args))
     text = markdown(doc)

@@ -19,8 +19,8 @@ from crh_opt.formulations import get_formulation
 from crh_opt.problem import PkProblem, build_problem
 from crh_opt.scenario import Scenario, parse
 from crh_opt.simulator import run_mission
+from crh_opt.solving import make_solver
 from crh_opt.state import MissionState
-from solvers import make_solver
 
 AREA = 20.0
 

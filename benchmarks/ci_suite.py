@@ -1,21 +1,31 @@
 """CI benchmark suite: a small fixed set of missions, tracked across commits.
 
-Usage::
+Usage (from the repository root)::
 
-    python benchmarks/ci_suite.py                    # run, write reports/bench*.json, gate
-    python benchmarks/ci_suite.py --update-baseline  # accept the current quality figures
+    python -m benchmarks.ci_suite                    # run, write reports/bench*.json, gate
+    python -m benchmarks.ci_suite --update-baseline  # accept the current figures and ratios
 
 Writes two files in the format github-action-benchmark reads (``tool: customBiggerIsBetter`` and
 ``tool: customSmallerIsBetter``): ``reports/bench.json`` with the quality figures (CRH reward over
 the exhaustive-search bound, per case and on average; bigger is better) and
-``reports/bench_times.json`` with wall times (smaller is better).
+``reports/bench_times.json`` with the time ratios (smaller is better) and the raw seconds.
 
 Quality figures are deterministic (fixed scenarios and seeds), so they are compared with the
 committed ``benchmarks/baseline.json``: the run fails (exit 1) when a figure falls more than
 ``TOLERANCE`` below its baseline. The tolerance absorbs floating-point differences between
 machines, which can flip a near-tie in P_k's argmax; a real regression moves figures by more.
-Times are recorded, never gated. To change the baseline on purpose (a better formulation, a
-deliberate model change), run with ``--update-baseline`` and commit ``benchmarks/baseline.json``
+
+Times are gated too, but machines differ and CI machines are noisy, so no time is compared in
+seconds. Every timing is the process CPU time (`time.process_time`: other processes on the
+machine do not count) of the fastest of ``REPEATS`` runs, divided by the fastest CPU time of a
+fixed reference computation (`reference_workload`: numpy element-wise work and a plain Python
+loop, single-threaded) measured in the same run, before and after the suite. The run fails when
+a ratio exceeds ``TIME_LIMIT`` (1.5) times its baseline ratio. Timings shorter than
+``MIN_GATED`` times the reference (a few milliseconds) are recorded but not gated: timer
+resolution and scheduling jitter dominate them.
+
+To change the baseline on purpose (a better formulation, a deliberate model change, a faster or
+knowingly slower solver), run with ``--update-baseline`` and commit ``benchmarks/baseline.json``
 together with the change, saying why in the commit message.
 """
 
@@ -26,19 +36,28 @@ import json
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from crh_opt import load_scenario, simulate
+from crh_opt.families import FAMILIES
+from crh_opt.fileio import atomic_write_text
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-from crh_opt import load_scenario, simulate  # noqa: E402
-from crh_opt.families import FAMILIES  # noqa: E402
-from crh_opt.fileio import atomic_write_text  # noqa: E402
 
 BASELINE = ROOT / "benchmarks" / "baseline.json"
 TOLERANCE = 0.02
+TIME_LIMIT = 1.5
+MIN_GATED = 0.2
+REPEATS = 3
+REFERENCE_REPEATS = 5
 FORMULATIONS = ("paper", "recommended")
 FAMILY_SEEDS = range(8)
+
+T = TypeVar("T")
 
 
 def cases() -> list:  # type: ignore[type-arg]
@@ -54,32 +73,122 @@ def cases() -> list:  # type: ignore[type-arg]
     return shipped + [FAMILIES["m2n4"].generate(s) for s in FAMILY_SEEDS]
 
 
-def run() -> tuple[dict[str, float], dict[str, float]]:
+def reference_workload() -> float:
+    """The fixed reference computation every timing is divided by (about 0.1 s).
+
+    Element-wise numpy (no BLAS, so no thread pool) and a plain Python loop: the two kinds of
+    work a mission does outside numba's kernels. It must never change: changing it moves every
+    ratio, so it would need a new baseline.
+
+    Returns
+    -------
+    float
+        A checksum (so that nothing is optimised away).
+    """
+    x = np.linspace(0.0, 1.0, 100_000)
+    acc = 0.0
+    for _ in range(20):
+        acc += float(np.sum(np.sin(x) * np.exp(-x)))
+    s = 0
+    for i in range(150_000):
+        s += i * i % 7
+    return acc + s
+
+
+def min_time(fn: Callable[[], T], repeats: int) -> tuple[T, float]:
+    """Run ``fn`` ``repeats`` times; its last value and the least CPU time of one run.
+
+    Parameters
+    ----------
+    fn : callable
+        The computation.
+    repeats : int
+        Runs (the minimum discards the runs slowed by other processes and the first call's
+        cache loading).
+
+    Returns
+    -------
+    tuple
+        ``(value, seconds)``: process CPU seconds.
+    """
+    best = float("inf")
+    value: Any = None
+    for _ in range(repeats):
+        started = time.process_time()
+        value = fn()
+        best = min(best, time.process_time() - started)
+    return value, best
+
+
+def run(repeats: int = REPEATS) -> tuple[dict[str, float], dict[str, float]]:
     """Run every case under every formulation.
+
+    Parameters
+    ----------
+    repeats : int
+        Runs per timed computation (missions are deterministic: only the time differs).
 
     Returns
     -------
     tuple of dict
-        Quality figures (name -> reward/bound) and times (name -> seconds).
+        Quality figures (name -> reward/bound) and times (name -> CPU seconds; ``reference``
+        is the reference computation's).
     """
-    from bounds import compute_bound
+    from crh_opt.bounding import compute_bound
 
+    _, reference = min_time(reference_workload, REFERENCE_REPEATS)
     quality: dict[str, float] = {}
     times: dict[str, float] = {}
     for sc in cases():
-        started = time.perf_counter()
-        bound = compute_bound(sc, "exhaustive")
-        times[f"bound exhaustive {sc.name}"] = time.perf_counter() - started
+        bound, times[f"bound exhaustive {sc.name}"] = min_time(
+            lambda sc=sc: compute_bound(sc, "exhaustive"), repeats)
         for form in FORMULATIONS:
-            started = time.perf_counter()
-            res = simulate(sc, formulation=form)
-            times[f"mission {form} {sc.name}"] = time.perf_counter() - started
+            res, times[f"mission {form} {sc.name}"] = min_time(
+                lambda sc=sc, form=form: simulate(sc, formulation=form), repeats)
             quality[f"reward/bound {form} {sc.name}"] = res.total_reward / bound.bound
     for form in FORMULATIONS:
         vals = [v for k, v in quality.items() if k.startswith(f"reward/bound {form} ")]
         quality[f"reward/bound {form} mean"] = statistics.fmean(vals)
         quality[f"reward/bound {form} worst"] = min(vals)
+    for group in ["bound exhaustive", *(f"mission {f}" for f in FORMULATIONS)]:
+        times[f"{group} total"] = sum(v for k, v in times.items() if k.startswith(f"{group} "))
+    _, after = min_time(reference_workload, REFERENCE_REPEATS)
+    times["reference"] = min(reference, after)
     return quality, times
+
+
+def check(name: str, values: dict[str, float], base: dict[str, float],
+          worse: Callable[[float, float], bool], describe: str) -> list[str]:
+    """Compare figures with their baselines.
+
+    Parameters
+    ----------
+    name : str
+        What the figures are (for the messages).
+    values : dict
+        This run's figures.
+    base : dict
+        The baseline's figures.
+    worse : callable
+        ``(value, baseline) -> bool``: True when the value regressed.
+    describe : str
+        The limit, for the messages.
+
+    Returns
+    -------
+    list of str
+        One line per regressed or missing figure.
+    """
+    failed = []
+    for key, ref in sorted(base.items()):
+        value = values.get(key)
+        if value is None:
+            failed.append(f"{name} {key}: missing (baseline {ref:.4f})")
+        elif worse(value, ref):
+            failed.append(f"{name} {key}: {value:.4f} vs baseline {ref:.4f} ({describe})")
+    for key in sorted(set(values) - set(base)):
+        print(f"new {name} (not in the baseline, not gated): {key}: {values[key]:.4f}")
+    return failed
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -93,44 +202,63 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        0 when no quality figure regressed beyond the tolerance, else 1.
+        0 when no quality figure and no time ratio regressed beyond its limit, else 1.
     """
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--update-baseline", action="store_true",
-                    help="write the current quality figures to benchmarks/baseline.json")
+                    help="write the current quality figures and time ratios to "
+                         "benchmarks/baseline.json")
+    ap.add_argument("--repeats", type=int, default=REPEATS,
+                    help=f"runs per timing, the minimum is kept (default {REPEATS})")
     args = ap.parse_args(argv)
     started = time.perf_counter()
-    quality, times = run()
-    times["suite total"] = time.perf_counter() - started
+    quality, times = run(args.repeats)
+    total = time.perf_counter() - started
+    reference = times.pop("reference")
+    ratios = {k: v / reference for k, v in times.items()}
     bigger = [{"name": k, "unit": "ratio", "value": round(v, 6)} for k, v in quality.items()]
-    smaller = [{"name": k, "unit": "s", "value": round(v, 4)} for k, v in times.items()]
+    smaller = [{"name": f"time/reference {k}", "unit": "ratio", "value": round(v, 4)}
+               for k, v in ratios.items()]
+    smaller += [{"name": f"cpu seconds {k}", "unit": "s", "value": round(v, 4)}
+                for k, v in times.items()]
+    smaller += [{"name": "cpu seconds reference", "unit": "s", "value": round(reference, 4)},
+                {"name": "seconds suite total", "unit": "s", "value": round(total, 2)}]
     atomic_write_text(ROOT / "reports" / "bench.json", json.dumps(bigger, indent=1) + "\n")
     atomic_write_text(ROOT / "reports" / "bench_times.json", json.dumps(smaller, indent=1) + "\n")
-    print(f"suite ran in {times['suite total']:.1f} s; "
-          + ", ".join(f"{k}: {v:.4f}" for k, v in quality.items() if k.endswith(("mean", "worst"))))
+    print(f"suite ran in {total:.1f} s (reference computation {reference * 1e3:.1f} ms CPU); "
+          + ", ".join(f"{k}: {v:.4f}" for k, v in quality.items() if k.endswith(("mean", "worst")))
+          + "; " + ", ".join(f"{k}: {v:.2f}x ref" for k, v in ratios.items()
+                             if k.endswith("total")))
     if args.update_baseline:
         atomic_write_text(BASELINE, json.dumps(
-            {"tolerance": TOLERANCE, "figures": {k: round(v, 6) for k, v in quality.items()}},
+            {"tolerance": TOLERANCE, "figures": {k: round(v, 6) for k, v in quality.items()},
+             "time_limit": TIME_LIMIT, "time_ratios": {k: round(v, 4) for k, v in ratios.items()},
+             "reference_s": round(reference, 5)},
             indent=1, sort_keys=True) + "\n")
         print(f"baseline updated: {BASELINE}")
         return 0
     if not BASELINE.exists():
         print(f"no baseline at {BASELINE}: run with --update-baseline", file=sys.stderr)
         return 1
-    base = json.loads(BASELINE.read_text())["figures"]
-    failed = []
+    baseline = json.loads(BASELINE.read_text())
+    base = baseline["figures"]
+    failed = check("quality", quality, base, lambda v, ref: v < ref - TOLERANCE,
+                   f"more than {TOLERANCE} below")
     for name, ref in sorted(base.items()):
-        value = quality.get(name)
-        if value is None:
-            failed.append(f"{name}: missing (baseline {ref:.4f})")
-        elif value < ref - TOLERANCE:
-            failed.append(f"{name}: {value:.4f} < baseline {ref:.4f} - {TOLERANCE}")
-        elif value > ref + TOLERANCE:
-            print(f"improved: {name}: {value:.4f} > baseline {ref:.4f} (update the baseline)")
+        if name in quality and quality[name] > ref + TOLERANCE:
+            print(f"improved: {name}: {quality[name]:.4f} > baseline {ref:.4f} "
+                  "(update the baseline)")
+    all_ratios = baseline.get("time_ratios", {})
+    base_ratios = {k: v for k, v in all_ratios.items() if v >= MIN_GATED}  # the gated ones
+    ungated = set(all_ratios) - set(base_ratios)
+    failed += check("time/reference", {k: v for k, v in ratios.items() if k not in ungated},
+                    base_ratios,
+                    lambda v, ref: v > TIME_LIMIT * ref, f"limit {TIME_LIMIT}x the baseline")
     for line in failed:
         print(f"REGRESSION {line}", file=sys.stderr)
-    print(f"baseline check: {len(base) - len(failed)} figures within tolerance, "
-          f"{len(failed)} regressed")
+    checked = len(base) + len(base_ratios)
+    print(f"baseline check: {checked - len(failed)} of {checked} figures and time ratios within "
+          f"their limits, {len(failed)} regressed")
     return 1 if failed else 0
 
 

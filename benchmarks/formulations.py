@@ -3,7 +3,7 @@ against the explicit-assignment baseline on missions with emerging targets and f
 
 Usage::
 
-    python benchmarks/formulations.py [--seeds 200] [--policy-seeds 60] [--workers 2]
+    python -m benchmarks.formulations [--seeds 200] [--policy-seeds 60] [--workers 2]
 
 Runs two resumable sweeps (JSONL under ``reports/sweeps/``) and writes
 ``reports/formulations.md`` / ``.json`` / ``.png``. Every figure in the report is computed from the
@@ -18,12 +18,11 @@ import statistics
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from crh_opt.fileio import atomic_write_text
+from crh_opt.sweep import code_version, expand, read_rows, run_sweep
+from crh_opt.sweep_report import markdown, summarize, write_report
 
-from crh_opt.fileio import atomic_write_text  # noqa: E402
-from crh_opt.sweep import code_version, expand, read_rows, run_sweep  # noqa: E402
-from crh_opt.sweep_report import markdown, summarize, write_report  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 FORMULATIONS = ["paper", "consistent", "turn-cost", "turn-cost:turn_weight=3", "wait",
                 "lookahead", "lookahead:discount=0.8", "lookahead-visits",
@@ -42,7 +41,8 @@ def _verdicts(rows: list[dict]) -> list[str]:
         if not rs:
             continue
         ratio = [r["reward_ratio"] for r in rs]
-        times = [r["time_ratio"] for r in rs if r.get("time_ratio") is not None]
+        ratios = (r.get("time_ratio_to_best", r.get("time_ratio")) for r in rs)
+        times = [t for t in ratios if t is not None]
         share = sum(t <= 1.10 for t in times) / len(times) if times else 0.0
         mean_ok, worst_ok = statistics.fmean(ratio) >= 0.95, min(ratio) >= 0.85
         time_mean_ok = bool(times) and statistics.fmean(times) <= 1.10
@@ -58,7 +58,7 @@ def _verdicts(rows: list[dict]) -> list[str]:
 
 def _choice(rows: list[dict]) -> list[str]:
     """Which formulation the measurement picks, and what `recommended` currently is."""
-    from crh_opt.formulations import FORMULATIONS as REGISTRY
+    from crh_opt.plugins import FORMULATIONS as REGISTRY
 
     groups = [g for g in summarize(rows) if g["reward_ratio"]["n"]]
     ranked = sorted(groups, key=lambda g: (g["reward_ratio"]["min"] >= 0.85,
@@ -124,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "reports" / "formulations"))
     args = ap.parse_args(argv)
-    command = "python benchmarks/formulations.py " + " ".join(argv or sys.argv[1:])
+    command = "python -m benchmarks.formulations " + " ".join(argv or sys.argv[1:])
     sweeps = ROOT / "reports" / "sweeps"
     sweeps.mkdir(parents=True, exist_ok=True)
     a_path, b_path = sweeps / "formulations_m2n4.jsonl", sweeps / "policies.jsonl"
@@ -158,8 +158,8 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(args.out + ".json", json.dumps(doc, indent=1, allow_nan=False) + "\n")
     for g in summary:
         print(f"{g['formulation']:28} mean {g['reward_ratio']['mean']:.4f} worst "
-              f"{g['reward_ratio']['min']:.4f} time {g['time_ratio']['mean']:.3f}/"
-              f"{g['time_ratio']['max']:.3f} visited {g['stationary_share']:.3f}")
+              f"{g['reward_ratio']['min']:.4f} time {g['time_ratio_to_best']['mean']:.3f}/"
+              f"{g['time_ratio_to_best']['max']:.3f} visited {g['stationary_share']:.3f}")
     print("\n".join(_policy_table(rows_b)))
     return 0
 

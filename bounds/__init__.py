@@ -1,8 +1,7 @@
 """Reward upper bounds and time lower bounds of the step-probability model (Section III-B).
 
-`bounds.registry.BOUNDS` maps each ``crh-opt bound --method`` choice to its options dataclass
-and its function (imported on first use, so this package imports nothing heavy). Every method
-takes a
+The built-in methods are entry points of the group ``crh_opt.bounds`` (`bounds.registry`); run
+one by name with `crh_opt.bounding.compute_bound`. Every method takes a scenario or a
 `bounds.model.StepModel` and returns a `bounds.result.BoundResult`:
 
 - ``exhaustive``: the paper's exhaustive search, exact (branch and bound; `bounds.exhaustive`);
@@ -12,9 +11,3 @@ takes a
 Each result also carries a completion-time lower bound valid for any N (`bounds.timebound`) and a
 feasible sequence's value (`bounds.feasible`), so the bound's tightness is always reported.
 """
-
-from __future__ import annotations
-
-from bounds.registry import BOUNDS, MethodSpec, compute_all, compute_bound
-
-__all__ = ["BOUNDS", "MethodSpec", "compute_all", "compute_bound"]

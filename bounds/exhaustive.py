@@ -6,13 +6,14 @@ pairs for M > 2, the other vehicles holding position), scored with the step prob
 bound is the largest total over all sequences; ``min_completion_time`` is the smallest last-visit
 time over all sequences (the paper's "ES time lower bound").
 
-Both are found by depth-first branch and bound (`bounds.kernels.search`), children ordered most
-promising first:
+Both are found by depth-first branch and bound (`bounds.kernels.branch_and_bound.search`),
+children ordered most promising first:
 
 - *reward*: a node is pruned when its collected reward plus an upper bound on what the remaining
   targets can add (the maximum-weight assignment of remaining targets to remaining visit
-  positions, each position at its earliest possible time; derivation in `bounds.kernels`) falls
-  below the incumbent. The first incumbent comes from `bounds.feasible`.
+  positions, each position at its earliest possible time; derivation in
+  `bounds.kernels.node_bounds`) falls below the incumbent. The first incumbent comes from
+  `bounds.feasible`.
 - *completion time*: a separate search, because pruning on reward says nothing about time: a node
   is pruned when a lower bound on its last visit time (``max_j E_j`` and the spanning-tree bound
   from the node's state) exceeds the earliest completion found so far.
@@ -125,7 +126,7 @@ def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
     info["incumbent_s"] = feas.elapsed_s
     arrays = model.kernel_arrays()
     best, seq, leaves, nodes, stop = K.search(
-        *arrays, 0, opts.prune, 2 if opts.prune else 0, feas.value, feas.kernel_sequence,
+        arrays, 0, opts.prune, 2 if opts.prune else 0, feas.value, feas.kernel_sequence,
         deadline, CHECK_EVERY)
     reward_s = time.perf_counter() - started
     info.update(reward_search_s=reward_s, reward_nodes=int(nodes), reward_sequences=int(leaves))
@@ -146,7 +147,7 @@ def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
         if visits[-1].time < t_inc:
             t_seq, t_inc = np.array(seq, dtype=np.int64), visits[-1].time
         key, _tseq, tleaves, tnodes, tstop = K.search(
-            *arrays, 1, opts.prune, 0, -t_inc, t_seq, deadline, CHECK_EVERY)
+            arrays, 1, opts.prune, 0, -t_inc, t_seq, deadline, CHECK_EVERY)
         evaluations += int(tleaves)
         info.update(time_search_s=time.perf_counter() - started - reward_s,
                     time_nodes=int(tnodes), time_sequences=int(tleaves))

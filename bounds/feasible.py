@@ -3,13 +3,13 @@
 Every upper bound is reported beside the value of a real sequence, so each report can say how
 tight the bound is (``gap = bound / feasible - 1``; the optimum lies in between).
 
-Heuristic (compiled, `bounds.kernels`): three greedy constructions (largest reward now; earliest
-capture; largest reward per unit of time), each improved by relocation local search (move one
-target to another position, re-choosing each later visit's lead and helper greedily, accept any
+Heuristic (compiled, `bounds.kernels.heuristics`): three greedy constructions (largest reward now;
+earliest capture; largest reward per unit of time), each improved by relocation local search (move
+one target to another position, re-choosing each later visit's lead and helper greedily, accept any
 improvement, until none helps or the time budget ends). The best sequence found is replayed with
 `bounds.model.StepModel.replay`. OR-Tools routing was not used: its objectives are additive arc
-costs, while the step model's value depends on the absolute visit times and the helper's
-position, which only a direct evaluation of the sequence captures.
+costs, while the step model's value depends on the absolute visit times and the helper's position,
+which only a direct evaluation of the sequence captures.
 """
 
 from __future__ import annotations
@@ -93,8 +93,8 @@ def feasible_sequence(model: StepModel, time_limit: float = 2.0) -> Feasible:
     deadline = started + time_limit
     starts = []
     for rule in range(len(RULES)):
-        seq = K.greedy(*arrays, rule)
-        value, t_end = K.sequence_value(*arrays, seq)
+        seq = K.greedy(arrays, rule)
+        value, t_end = K.sequence_value(arrays, seq)
         starts.append((float(value), float(t_end), rule, seq))
     earliest = min(starts, key=lambda s: s[1])
     best = max(starts, key=lambda s: s[0])
@@ -105,10 +105,10 @@ def feasible_sequence(model: StepModel, time_limit: float = 2.0) -> Feasible:
         if time.perf_counter() >= deadline:
             stopped = True
             break
-        new_seq, new_value, tried, hit = K.improve(*arrays, seq, deadline)
+        new_seq, new_value, tried, hit = K.improve(arrays, seq, deadline)
         moves += int(tried)
         stopped = stopped or bool(hit)
-        new_value, t_end = K.sequence_value(*arrays, new_seq)
+        new_value, t_end = K.sequence_value(arrays, new_seq)
         if new_value > best[0]:
             best = (float(new_value), float(t_end), rule, new_seq)
         if t_end < earliest[1]:

@@ -82,8 +82,9 @@ def pair_times(model: StepModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def build_lp(model: StepModel, pairs: bool = True, max_grid: int = 400) -> dict[str, Any]:
-    """The LP of the module docstring in matrix form: maximise ``c z + c0``, ``A z <= b``,
-    ``0 <= z <= u``.
+    """The LP of the module docstring in matrix form.
+
+    Maximise ``c z + c0`` subject to ``A z <= b``, ``0 <= z <= u``.
 
     Parameters
     ----------

@@ -40,7 +40,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -49,10 +49,76 @@ from crh_opt.errors import ScenarioError
 from crh_opt.reward import reward
 from crh_opt.scenario import Scenario
 
-# What `StepModel.kernel_arrays` returns, spelled out so type checkers can count the arguments
-# of the compiled kernels.
-Arr = np.ndarray
-KernelArrays = tuple[Arr, Arr, float, Arr, Arr, Arr, Arr, Arr, Arr, Arr, Arr, Arr]
+
+class KernelArrays(NamedTuple):
+    """The step model as the compiled kernels (`bounds.kernels`) take it: one typed tuple.
+
+    numba types a NamedTuple as a heterogeneous tuple, so every kernel takes this one argument
+    instead of a dozen arrays in a fixed order.
+
+    Attributes
+    ----------
+    positions : numpy.ndarray
+        Vehicle positions at ``start_time``, float64 (M, 2).
+    speeds : numpy.ndarray
+        Vehicle speeds, float64 (M,).
+    start_time : float
+        t0.
+    targets : numpy.ndarray
+        Target points, float64 (N, 2).
+    r_max, deadline, alpha, beta : numpy.ndarray
+        Reward parameters of (2), float64 (N,) each.
+    d_star, p_max, p_min : numpy.ndarray
+        Capture parameters per (target, lead, helper), float64 (N, M, M).
+    pairs : numpy.ndarray
+        Ordered (lead, helper) pairs, int64 (P, 2).
+    target_distances : numpy.ndarray
+        ``|y_j - y_j'|``, float64 (N, N) (`StepModel.target_distances`).
+    pair_speed : float
+        W, the sum of the two largest speeds.
+    """
+
+    positions: np.ndarray
+    speeds: np.ndarray
+    start_time: float
+    targets: np.ndarray
+    r_max: np.ndarray
+    deadline: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    d_star: np.ndarray
+    p_max: np.ndarray
+    p_min: np.ndarray
+    pairs: np.ndarray
+    target_distances: np.ndarray
+    pair_speed: float
+
+    def restricted(self, positions: np.ndarray, time: float, targets: np.ndarray
+                   ) -> KernelArrays:
+        """The same model started from another state, over a subset of its targets.
+
+        Parameters
+        ----------
+        positions : numpy.ndarray
+            Vehicle positions at ``time``, (M, 2).
+        time : float
+            The new start time.
+        targets : numpy.ndarray
+            Indices of the targets kept, in the order wanted.
+
+        Returns
+        -------
+        KernelArrays
+            Arrays of the restricted model (pairs and speeds unchanged).
+        """
+        k = np.asarray(targets, dtype=np.int64)
+        f = np.ascontiguousarray
+        return self._replace(
+            positions=f(positions, dtype=np.float64), start_time=float(time),
+            targets=f(self.targets[k]), r_max=f(self.r_max[k]), deadline=f(self.deadline[k]),
+            alpha=f(self.alpha[k]), beta=f(self.beta[k]), d_star=f(self.d_star[k]),
+            p_max=f(self.p_max[k]), p_min=f(self.p_min[k]),
+            target_distances=f(self.target_distances[np.ix_(k, k)]))
 
 
 @dataclass(frozen=True)
@@ -177,28 +243,56 @@ class StepModel:
 
     @cached_property
     def pair_speed(self) -> float:
-        """W = sum of the two largest speeds: the most total distance one visit's pair covers
-        per unit time (only the lead and the helper move during a visit)."""
+        """W = sum of the two largest speeds.
+
+        The most total distance one visit's pair covers per unit time (only the lead and the
+        helper move during a visit).
+        """
         top = np.sort(self.speeds)[::-1][:2]
         return float(top.sum())
 
     @cached_property
-    def tree_length(self) -> float:
-        """Minimum spanning tree length of {contracted vehicle starts} + all targets
-        (`bounds.timebound.spanning_tree_length`), computed once."""
-        from bounds.timebound import spanning_tree_length
+    def vehicle_distances(self) -> np.ndarray:
+        """``d_ij = |x_i - y_j|``, shape (M, N): the one copy every bound uses."""
+        return _distances(self.vehicle_positions, self.target_positions)
 
-        return spanning_tree_length(self)
+    @cached_property
+    def target_distances(self) -> np.ndarray:
+        """``|y_j - y_j'|``, shape (N, N): the one copy every bound and kernel uses."""
+        return _distances(self.target_positions, self.target_positions)
+
+    @cached_property
+    def tree_length(self) -> float:
+        """Length of the minimum spanning tree of {contracted vehicle starts} + all targets.
+
+        The root (the vehicles' starts contracted into one node) is joined to target j at
+        ``r_j = min_i d_ij``; targets are joined at their distances. 0 without targets. Used by
+        `bounds.timebound` and `bounds.relaxation`; computed once, with networkx.
+        """
+        import networkx as nx
+
+        n = self.num_targets
+        if n == 0:
+            return 0.0
+        root = self.vehicle_distances.min(axis=0)
+        dtt = self.target_distances
+        g = nx.Graph()
+        iu, ju = np.triu_indices(n, 1)
+        g.add_weighted_edges_from(zip(iu.tolist(), ju.tolist(), dtt[iu, ju].tolist(),
+                                      strict=True))
+        g.add_weighted_edges_from((-1, j, float(root[j])) for j in range(n))
+        tree = nx.minimum_spanning_tree(g, algorithm="prim")
+        return float(tree.size(weight="weight"))
 
     @cached_property
     def earliest_arrival(self) -> np.ndarray:
         """E_j = t0 + min_i |x_i - y_j| / V_i: no visit to j can happen earlier, shape (N,)."""
-        d = _distances(self.vehicle_positions, self.target_positions)
+        d = self.vehicle_distances
         return t_plus(self.start_time, (d / self.speeds[:, None]).min(axis=0))
 
     @cached_property
     def probability_ceiling(self) -> np.ndarray:
-        """max over pairs of p_max[j, a, b] (a != b), shape (N,)."""
+        """Max over pairs of p_max[j, a, b] (a != b), shape (N,)."""
         if self.num_targets == 0:
             return np.zeros(0)
         a, b = self.pairs[:, 0], self.pairs[:, 1]
@@ -274,22 +368,27 @@ class StepModel:
         return out
 
     def kernel_arrays(self) -> KernelArrays:
-        """The model as contiguous float64/int64 arrays, in the order the kernels take them.
+        """The model as contiguous float64/int64 arrays, the one argument of the kernels.
 
         Returns
         -------
-        tuple of numpy.ndarray
-            vehicle_positions, speeds, start_time (a float), target_positions, r_max, deadline,
-            alpha, beta, d_star, p_max, p_min, pairs.
+        KernelArrays
+            Positions, speeds, start time, targets, reward and capture parameters, pairs,
+            target distances and W.
         """
         f = np.ascontiguousarray
-        return (
-            f(self.vehicle_positions, dtype=np.float64), f(self.speeds, dtype=np.float64),
-            float(self.start_time), f(self.target_positions, dtype=np.float64).reshape(-1, 2),
-            f(self.r_max, dtype=np.float64), f(self.deadline, dtype=np.float64),
-            f(self.alpha, dtype=np.float64), f(self.beta, dtype=np.float64),
-            f(self.d_star, dtype=np.float64), f(self.p_max, dtype=np.float64),
-            f(self.p_min, dtype=np.float64), f(self.pairs, dtype=np.int64),
+        return KernelArrays(
+            positions=f(self.vehicle_positions, dtype=np.float64),
+            speeds=f(self.speeds, dtype=np.float64),
+            start_time=float(self.start_time),
+            targets=f(self.target_positions, dtype=np.float64).reshape(-1, 2),
+            r_max=f(self.r_max, dtype=np.float64), deadline=f(self.deadline, dtype=np.float64),
+            alpha=f(self.alpha, dtype=np.float64), beta=f(self.beta, dtype=np.float64),
+            d_star=f(self.d_star, dtype=np.float64), p_max=f(self.p_max, dtype=np.float64),
+            p_min=f(self.p_min, dtype=np.float64), pairs=f(self.pairs, dtype=np.int64),
+            target_distances=f(self.target_distances, dtype=np.float64).reshape(
+                self.num_targets, self.num_targets),
+            pair_speed=float(self.pair_speed),
         )
 
 

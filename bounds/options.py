@@ -32,8 +32,8 @@ class ExhaustiveOptions:
     max_targets : int
         Refuse (status ``too_large``) models with more targets, without searching.
     prune : bool
-        Branch and bound with the exact node bounds of `bounds.kernels`; False is plain
-        enumeration of every sequence (for tests and benchmarks).
+        Branch and bound with the exact node bounds of `bounds.kernels.node_bounds`; False is
+        plain enumeration of every sequence (for tests and benchmarks).
     min_time : bool
         Also search for the minimum completion time over all sequences.
     feasible_time : float

@@ -1,127 +1,108 @@
-"""The registry of bound methods: `BOUNDS` (the ``crh-opt bound --method`` choices) and the
-functions that run them. Re-exported by ``bounds``; kept in a submodule so that it imports the
-same way whether ``bounds`` is found as a regular or (stale editable install) namespace package.
+"""The built-in bound methods' registry entries.
+
+Each is registered in pyproject.toml as an entry point of the group ``crh_opt.bounds``; the core
+runs them by name (`crh_opt.bounding.compute_bound`). An entry's function takes a `Scenario` or
+a `bounds.model.StepModel`; the step model is built once per mission and kept in ``shared``.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from bounds.options import AssignmentOptions, ExhaustiveOptions, LPOptions, build
-from crh_opt.errors import OptionError
+from bounds.options import AssignmentOptions, ExhaustiveOptions, LPOptions
+from crh_opt.plugins import BoundSpec
 
 if TYPE_CHECKING:
-    from bounds.model import StepModel
     from bounds.result import BoundResult
-    from crh_opt.scenario import Scenario
+
+STEP_MODEL = ("step model: p = p_max if the helper is within d* at the lead's arrival at y_j, "
+              "else p_min; targets present at t = 0, no failures")
+
+EXHAUSTIVE = BoundSpec(ExhaustiveOptions, "bounds.registry:exhaustive",
+                       "the paper's exhaustive search, exact (branch and bound)", STEP_MODEL)
+ASSIGNMENT = BoundSpec(AssignmentOptions, "bounds.registry:assignment",
+                       "OR-Tools assignment relaxation, any N and M", STEP_MODEL)
+LP = BoundSpec(LPOptions, "bounds.registry:lp",
+               "time-indexed LP relaxation with pair rows (cvxpy)", STEP_MODEL)
 
 
-@dataclass(frozen=True)
-class MethodSpec:
-    """A registry entry: options dataclass, ``module:function`` of the method, one-line summary.
+def _model(scenario: Any, shared: dict[str, Any]) -> Any:
+    from bounds.model import StepModel, step_model
 
-    Attributes
-    ----------
-    options : type
-        The options dataclass.
-    target : str
-        ``"module:function"``; the function is ``(model, options, shared) -> BoundResult``.
-    summary : str
-        One line for listings.
-    """
-
-    options: type
-    target: str
-    summary: str
-
-    def load(self) -> Callable[..., BoundResult]:
-        """Import and return the method's function.
-
-        Returns
-        -------
-        callable
-            ``(model, options, shared) -> BoundResult``.
-        """
-        module, _, name = self.target.partition(":")
-        func: Callable[..., BoundResult] = getattr(importlib.import_module(module), name)
-        return func
+    if isinstance(scenario, StepModel):
+        return scenario
+    cached = shared.get("step_model")
+    if cached is None or shared.get("step_model_of") is not scenario:
+        cached = step_model(scenario)
+        shared["step_model"], shared["step_model_of"] = cached, scenario
+    return cached
 
 
-BOUNDS: dict[str, MethodSpec] = {
-    "exhaustive": MethodSpec(ExhaustiveOptions, "bounds.exhaustive:exhaustive",
-                             "the paper's exhaustive search, exact (branch and bound)"),
-    "assignment": MethodSpec(AssignmentOptions, "bounds.assignment:assignment",
-                             "OR-Tools assignment relaxation, any N and M"),
-    "lp": MethodSpec(LPOptions, "bounds.lp:lp",
-                     "time-indexed LP relaxation with pair rows (cvxpy)"),
-}
+def _run(target: str, scenario: Any, options: Any, shared: dict[str, Any]) -> BoundResult:
+    module, _, name = target.partition(":")
+    func = getattr(importlib.import_module(module), name)
+    result: BoundResult = func(_model(scenario, shared), options, shared)
+    return result
 
 
-def compute_bound(
-    scenario: Scenario | StepModel,
-    method: str,
-    options: Mapping[str, Any] | None = None,
-    shared: dict[str, Any] | None = None,
-) -> BoundResult:
-    """Run one registered bound method.
+def exhaustive(scenario: Any, options: ExhaustiveOptions, shared: dict[str, Any]
+               ) -> BoundResult:
+    """The exhaustive search (`bounds.exhaustive.exhaustive`) on a scenario or step model.
 
     Parameters
     ----------
     scenario : Scenario or StepModel
-        The mission (its step model from t = 0 is built) or a model.
-    method : str
-        A key of `BOUNDS`.
-    options : Mapping, optional
-        Option values of that method's options dataclass.
-    shared : dict, optional
-        Cache to share between methods on the same model (pass the same dict to each call).
+        The mission.
+    options : ExhaustiveOptions
+        Its options.
+    shared : dict
+        Cache shared between methods.
 
     Returns
     -------
     BoundResult
-        The method's result.
+        The bound.
     """
-    from bounds.model import StepModel, step_model
-
-    spec = BOUNDS.get(method)
-    if spec is None:
-        raise OptionError(f"unknown bound method {method!r} (choose from {', '.join(BOUNDS)})")
-    opts: Any = build(spec.options, options, method)
-    model = scenario if isinstance(scenario, StepModel) else step_model(scenario)
-    return spec.load()(model, opts, shared if shared is not None else {})
+    return _run("bounds.exhaustive:exhaustive", scenario, options, shared)
 
 
-def compute_all(
-    scenario: Scenario | StepModel,
-    options: Mapping[str, Mapping[str, Any]] | None = None,
-) -> list[BoundResult]:
-    """Run every registered method on the same model, sharing the feasible sequence.
+def assignment(scenario: Any, options: AssignmentOptions, shared: dict[str, Any]
+               ) -> BoundResult:
+    """The assignment relaxation (`bounds.assignment.assignment`) on a scenario or step model.
 
     Parameters
     ----------
     scenario : Scenario or StepModel
-        The mission or a model.
-    options : Mapping, optional
-        Per-method option mappings, keyed by method name.
+        The mission.
+    options : AssignmentOptions
+        Its options.
+    shared : dict
+        Cache shared between methods.
 
     Returns
     -------
-    list of BoundResult
-        One per method, in registry order.
+    BoundResult
+        The bound.
     """
-    from bounds.model import StepModel, step_model
-
-    options = options or {}
-    unknown = sorted(set(options) - set(BOUNDS))
-    if unknown:
-        raise OptionError(f"unknown bound method {unknown[0]!r} (choose from "
-                          f"{', '.join(BOUNDS)})")
-    model = scenario if isinstance(scenario, StepModel) else step_model(scenario)
-    shared: dict[str, Any] = {}
-    return [compute_bound(model, name, options.get(name), shared) for name in BOUNDS]
+    return _run("bounds.assignment:assignment", scenario, options, shared)
 
 
+def lp(scenario: Any, options: LPOptions, shared: dict[str, Any]) -> BoundResult:
+    """The LP relaxation (`bounds.lp.lp`) on a scenario or step model.
 
+    Parameters
+    ----------
+    scenario : Scenario or StepModel
+        The mission.
+    options : LPOptions
+        Its options.
+    shared : dict
+        Cache shared between methods.
+
+    Returns
+    -------
+    BoundResult
+        The bound.
+    """
+    return _run("bounds.lp:lp", scenario, options, shared)

@@ -17,7 +17,7 @@ Position times ``T_k`` (lower bound on the time of the k-th visit of any sequenc
     by time T is at most ``W (T - t0)``. Hence
     ``T_k >= t0 + min_c [r_c + (sum of the k - 1 smallest nn_j, j != c)] / W``;
     (iii) for k = N the tree spans every target, so ``T_N >= t0 + MST(root + all targets) / W``
-    (`bounds.timebound`);
+    (`bounds.model.StepModel.tree_length`);
     (iv) for k >= 2, with the pair times ``P`` below: the first k visits contain some target j
     and k - 1 others, the latest of which is visited no earlier than ``P_jj'``, so
     ``T_k >= min_j`` (the (k-1)-th smallest of ``P_jj'`` over ``j' != j``).
@@ -50,28 +50,6 @@ from bounds.model import StepModel, t_plus
 from crh_opt.reward import reward
 
 
-def distances(model: StepModel) -> tuple[np.ndarray, np.ndarray]:
-    """Vehicle-to-target and target-to-target distances.
-
-    Parameters
-    ----------
-    model : StepModel
-        The model.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        ``d`` of shape (M, N) and ``dtt`` of shape (N, N).
-    """
-    x = model.vehicle_positions
-    y = model.target_positions
-    dv = x[:, None, :] - y[None, :, :]
-    d = np.sqrt(dv[..., 0] * dv[..., 0] + dv[..., 1] * dv[..., 1])
-    dt = y[:, None, :] - y[None, :, :]
-    dtt = np.sqrt(dt[..., 0] * dt[..., 0] + dt[..., 1] * dt[..., 1])
-    return d, dtt
-
-
 def position_times(model: StepModel) -> np.ndarray:
     """Lower bounds ``T_k`` on the time of the k-th visit, k = 1..N (module docstring).
 
@@ -86,7 +64,7 @@ def position_times(model: StepModel) -> np.ndarray:
         ``T``, shape (N,), non-decreasing.
     """
     n = model.num_targets
-    d, dtt = distances(model)
+    d, dtt = model.vehicle_distances, model.target_distances
     w = model.pair_speed
     r = d.min(axis=0)
     off = dtt + np.diag(np.full(n, np.inf))
@@ -122,7 +100,7 @@ def pair_time_matrix(model: StepModel) -> np.ndarray:
         ``P``, shape (N, N).
     """
     n = model.num_targets
-    d, dtt = distances(model)
+    d, dtt = model.vehicle_distances, model.target_distances
     v = model.speeds
     arrive = d / v[:, None]                                   # (M, N): A_aj - t0
     near = np.minimum(d[:, :, None], d[:, None, :])           # (M, N, N)
@@ -151,7 +129,7 @@ def pair_thresholds(model: StepModel) -> tuple[np.ndarray, ...]:
     tuple of numpy.ndarray
         ``(A, B, pmax, pmin)`` (module docstring, *Value ceiling*).
     """
-    d, _ = distances(model)
+    d = model.vehicle_distances
     a, b = model.pairs[:, 0], model.pairs[:, 1]
     v = model.speeds
     j = np.arange(model.num_targets)[:, None]

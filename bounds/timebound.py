@@ -12,44 +12,13 @@ arrival ``E_j = t0 + min_i |x_i - y_j| / V_i``. Hence
 
     ``T >= max(t0 + L / W, max_j E_j)``,
 
-which is what `completion_time_lower_bound` returns. The MST is computed with networkx.
+which is what `completion_time_lower_bound` returns. ``L`` is
+`bounds.model.StepModel.tree_length` (networkx, computed once per model).
 """
 
 from __future__ import annotations
 
-import numpy as np
-
 from bounds.model import StepModel
-
-
-def spanning_tree_length(model: StepModel) -> float:
-    """Length of the minimum spanning tree of {contracted vehicle starts} + all targets.
-
-    Parameters
-    ----------
-    model : StepModel
-        The model.
-
-    Returns
-    -------
-    float
-        ``L`` of the module docstring (0 when there are no targets).
-    """
-    import networkx as nx
-
-    from bounds.relaxation import distances
-
-    n = model.num_targets
-    if n == 0:
-        return 0.0
-    d, dtt = distances(model)
-    root = d.min(axis=0)
-    g = nx.Graph()
-    iu, ju = np.triu_indices(n, 1)
-    g.add_weighted_edges_from(zip(iu.tolist(), ju.tolist(), dtt[iu, ju].tolist(), strict=True))
-    g.add_weighted_edges_from((-1, j, float(root[j])) for j in range(n))
-    tree = nx.minimum_spanning_tree(g, algorithm="prim")
-    return float(tree.size(weight="weight"))
 
 
 def completion_time_lower_bound(model: StepModel) -> float | None:

@@ -1,7 +1,7 @@
 """Convenience functions: the Python API's front door (composes core, solvers and policies).
 
-This module is the one place in ``crh_opt`` that reaches the downstream ``solvers`` package, and
-it does so inside the functions, so importing the core never imports a solver.
+Solvers and baseline policies are found by name in the plugin registries (`crh_opt.plugins`);
+nothing here imports the packages that implement them.
 """
 
 from __future__ import annotations
@@ -12,15 +12,22 @@ from typing import Any
 
 import numpy as np
 
-from crh_opt.controller import CRHController
-from crh_opt.errors import OptionError
+from crh_opt.controller import CRHController, Policy
 from crh_opt.formulations import get_formulation
 from crh_opt.objective import TargetTerm, evaluate_positions, evaluate_terms
+from crh_opt.options import build_options, parse_pairs
+from crh_opt.plugins import CRH_POLICY, POLICIES
 from crh_opt.problem import PkProblem, build_problem, target_arrays
 from crh_opt.result import MissionResult
 from crh_opt.scenario import Scenario, load_scenario
 from crh_opt.simulator import run_mission
-from crh_opt.solving import Solver, SolveResult
+from crh_opt.solving import (
+    Solver,
+    SolveResult,
+    check_supported,
+    make_solver,
+    solver_description,
+)
 from crh_opt.state import MissionState
 
 DEFAULT_SOLVER = "grid"
@@ -136,7 +143,7 @@ def _rngs(seed: int | None) -> tuple[np.random.Generator, np.random.Generator]:
 
 def plan(
     scenario: Scenario | str | Path,
-    solver: str = DEFAULT_SOLVER,
+    solver: str | None = None,
     solver_options: Mapping[str, Any] | None = None,
     formulation: str | None = None,
     seed: int | None = 0,
@@ -147,8 +154,9 @@ def plan(
     ----------
     scenario : Scenario or path
         The mission.
-    solver : str
-        Registered solver name.
+    solver : str, optional
+        Registered solver name; defaults to the formulation's (``grid``, or ``rollout`` for
+        the team formulation).
     solver_options : Mapping, optional
         Its options.
     formulation : str, optional
@@ -161,18 +169,15 @@ def plan(
     tuple
         The problem and the solver's result; both None when there is nothing to plan.
     """
-    from solvers import make_solver
-
     sc = _as_scenario(scenario)
     form = get_formulation(formulation or sc.controller.formulation)
+    solver = solver or form.default_solver
+    check_supported(solver, form)
     problem = build_problem(sc, initial_state(sc), form, sc.controller.commit_range)
     if problem is None:
         return None, None
     solver_rng, _ = _rngs(seed)
     return problem, make_solver(solver, solver_options, solver_rng).solve(problem)
-
-
-POLICIES = ("crh", "assignment")
 
 
 class _LazySolver:
@@ -183,103 +188,88 @@ class _LazySolver:
         self._solver: Solver | None = None
 
     def solve(self, problem: PkProblem) -> SolveResult:
+        """Build the solver if needed and solve ``problem`` (`crh_opt.solving.Solver`)."""
         if self._solver is None:
-            from solvers import make_solver
-
             self._solver = make_solver(self.name)
         return self._solver.solve(problem)
 
 
-def simulate_policy(
-    scenario: Scenario | str | Path,
-    policy: str = "crh",
-    solver: str = DEFAULT_SOLVER,
-    solver_options: Mapping[str, Any] | None = None,
-    formulation: str | None = None,
-    seed: int | None = 0,
-    sample: bool = False,
-    max_steps: int = 100_000,
-) -> MissionResult:
-    """Simulate a mission under a named policy: ``crh`` (`simulate`) or ``assignment``.
+def make_policy(scenario: Scenario, name: str, rng: np.random.Generator) -> Policy:
+    """Build a registered baseline policy, ``NAME`` or ``NAME:key=value,...``.
 
     Parameters
     ----------
-    scenario : Scenario or path
+    scenario : Scenario
         The mission.
-    policy : str
-        ``crh``: the CRH controller; ``assignment``: the explicit-assignment baseline of
-        `bounds.policy` (at each event, fly the best visiting sequence of the step model).
-    solver : str
-        P_k solver for ``crh``.
-    solver_options : Mapping, optional
-        Its options.
-    formulation : str, optional
-        Formulation for ``crh``.
-    seed : int, optional
-        The one seed.
-    sample : bool
-        Draw capture outcomes.
-    max_steps : int
-        Cap on control steps.
+    name : str
+        A registered policy (`crh_opt.plugins.POLICIES`), optionally with option overrides.
+    rng : numpy.random.Generator
+        Randomness for seeded policies.
 
     Returns
     -------
-    MissionResult
-        The mission's outcome.
+    Policy
+        The policy.
     """
-    if policy == "crh":
-        return simulate(scenario, solver, solver_options, formulation, seed, sample, max_steps)
-    if policy != "assignment":
-        raise OptionError(f"unknown policy {policy!r} (choose from {', '.join(POLICIES)})")
-    from policies.assignment import AssignmentPolicy
-
-    sc = _as_scenario(scenario)
-    _, sample_rng = _rngs(seed)
-    return run_mission(sc, AssignmentPolicy(sc), rng=sample_rng, sample=sample,
-                       max_steps=max_steps, solver_info={"name": "assignment"},
-                       formulation="-", seed=seed)
+    base, _, overrides = name.partition(":")
+    spec = POLICIES.lookup(base)
+    values = parse_pairs(overrides.split(",") if overrides else [], f"policy {base}")
+    options: Any = build_options(spec.options, values, f"policy {base}")
+    return spec.factory(scenario, options, rng)
 
 
 def simulate(
     scenario: Scenario | str | Path,
-    solver: str = DEFAULT_SOLVER,
+    solver: str | None = None,
     solver_options: Mapping[str, Any] | None = None,
     formulation: str | None = None,
     seed: int | None = 0,
     sample: bool = False,
     max_steps: int = 100_000,
+    *,
+    policy: str = CRH_POLICY,
 ) -> MissionResult:
-    """Simulate a mission under the CRH controller.
+    """Simulate a mission under the CRH controller or a registered baseline policy.
 
     Parameters
     ----------
     scenario : Scenario or path
         The mission.
-    solver : str
-        Registered P_k solver (``grid`` by default); on failure the controller falls back to the
-        default grid.
+    solver : str, optional
+        Registered P_k solver of the CRH controller; defaults to the formulation's (``grid``, or
+        ``rollout`` for the team formulation). A solver that does not support the formulation
+        is refused up front; when a supported solver fails on a step, the controller falls
+        back to the grid and the step (and the summary) says so.
     solver_options : Mapping, optional
         Solver options (``--solver-opt``).
     formulation : str, optional
         Formulation; defaults to the scenario's ``controller.formulation``.
     seed : int, optional
-        The one seed: seeds the solver and the capture draws through independent child
-        generators of ``numpy.random.default_rng(seed)``.
+        The one seed: seeds the solver (or policy) and the capture draws through independent
+        child generators of ``numpy.random.default_rng(seed)``.
     sample : bool
         Draw capture successes and report the realised reward.
     max_steps : int
         Cap on control steps.
+    policy : str
+        ``crh`` (the CRH controller, the default) or a registered baseline policy such as
+        ``assignment``, optionally with options (``routing:solution_limit=200``); solver and
+        formulation then do not apply.
 
     Returns
     -------
     MissionResult
         The mission's outcome.
     """
-    from solvers import make_solver, solver_description
-
     sc = _as_scenario(scenario)
-    form = get_formulation(formulation or sc.controller.formulation)
     solver_rng, sample_rng = _rngs(seed)
+    if policy != CRH_POLICY:
+        baseline = make_policy(sc, policy, solver_rng)
+        return run_mission(sc, baseline, rng=sample_rng, sample=sample, max_steps=max_steps,
+                           solver_info={"name": policy}, formulation="-", seed=seed)
+    form = get_formulation(formulation or sc.controller.formulation)
+    solver = solver or form.default_solver
+    check_supported(solver, form)
     primary = make_solver(solver, solver_options, solver_rng)
     fallback = _LazySolver(DEFAULT_SOLVER) if solver != DEFAULT_SOLVER else None
     controller = CRHController(sc, primary, form, fallback=fallback)

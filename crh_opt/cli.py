@@ -5,18 +5,17 @@ and exit status 2, never a traceback. Output files are checked for writability b
 starts and are written atomically, so nothing already written is lost.
 
 Subcommands are listed in `COMMANDS`: name -> module exposing ``configure(parser)`` and
-``run(args) -> int``. Modules of downstream packages (bounds, reports) are imported only when the
-command line is built, never by the core library.
+``run(args) -> int``. Commands reach solvers, bounds and policies only through the plugin
+registries (`crh_opt.plugins`), never by importing those packages.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import sys
 from collections.abc import Sequence
-from typing import Any, NoReturn
+from typing import NoReturn
 
 from crh_opt.errors import CrhError
 
@@ -29,7 +28,7 @@ COMMANDS: dict[str, str] = {
     "sweep": "crh_opt.commands.sweep",
     "sweep-report": "crh_opt.commands.sweep_report",
     "table": "crh_opt.commands.table",
-    "bound": "bounds.command",
+    "bound": "crh_opt.commands.bound",
 }
 
 
@@ -101,40 +100,6 @@ def fail(message: str) -> int:
     """
     print(f"crh-opt: error: {' '.join(message.split())}", file=sys.stderr)
     return 2
-
-
-def emit(text: str, out: str | None) -> None:
-    """Write ``text`` to ``out`` atomically, or to stdout when ``out`` is None.
-
-    Parameters
-    ----------
-    text : str
-        The output.
-    out : str or None
-        Destination file.
-    """
-    if out is None:
-        sys.stdout.write(text if text.endswith("\n") else text + "\n")
-    else:
-        from crh_opt.fileio import atomic_write_text
-
-        atomic_write_text(out, text if text.endswith("\n") else text + "\n")
-
-
-def dumps(doc: Any) -> str:
-    """JSON text of ``doc`` (never NaN or infinity).
-
-    Parameters
-    ----------
-    doc : Any
-        A JSON-serialisable value.
-
-    Returns
-    -------
-    str
-        Indented JSON.
-    """
-    return json.dumps(doc, indent=1, allow_nan=False) + "\n"
 
 
 if __name__ == "__main__":

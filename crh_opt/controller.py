@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from typing_extensions import override
 
 from crh_opt.formulations import Formulation, get_formulation
 from crh_opt.problem import PkProblem, build_problem
@@ -72,7 +73,7 @@ class Policy(Protocol):
         ...
 
 
-class CRHController:
+class CRHController(Policy):
     """Cooperative receding-horizon controller (Section II-B).
 
     Parameters
@@ -110,21 +111,15 @@ class CRHController:
         self.commit_range = (
             scenario.controller.commit_range if commit_range is None else float(commit_range)
         )
+        # The last problem posed: formulations that warm-start (the team plan) build on it.
+        self._previous: PkProblem | None = None
 
+    @override
     def decide(self, state: MissionState) -> Decision:
-        """Solve P_k at ``state`` (or idle when nothing is there to plan for).
-
-        Parameters
-        ----------
-        state : MissionState
-            The current mission state.
-
-        Returns
-        -------
-        Decision
-            Headings for all vehicles and the action horizon.
-        """
-        problem = build_problem(self.scenario, state, self.formulation, self.commit_range)
+        """Solve P_k at ``state`` (or idle when nothing is there to plan for)."""
+        problem = build_problem(self.scenario, state, self.formulation, self.commit_range,
+                                previous=self._previous)
+        self._previous = problem if problem is not None else self._previous
         if problem is None:
             return Decision(headings=np.array(state.headings), duration=math.inf, status="idle")
         result = _safe_solve(self.solver, problem)

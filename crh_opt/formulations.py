@@ -1,9 +1,10 @@
 """CRH formulations: how P_k is posed (objective variant, planning and action horizons).
 
-A formulation is a small frozen parameter set, validated on construction; `FORMULATIONS` is the
-registry whose keys are the ``--formulation`` choices and the scenario's
-``controller.formulation`` values. ``paper`` is the seed paper's rules, unchanged: J (7)-(9) with
-the capture timed at the lead's arrival at y_j, H_k by (11), h_k by (13).
+A formulation is a small frozen parameter set, validated on construction; the registry
+`crh_opt.plugins.FORMULATIONS` (entry-point group ``crh_opt.formulations``) holds the
+``--formulation`` choices and the scenario's ``controller.formulation`` values. ``paper`` is
+the seed paper's rules, unchanged: J (7)-(9) with the capture timed at the lead's arrival at
+y_j, H_k by (11), h_k by (13).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import Literal
 
 from crh_opt.errors import OptionError
 from crh_opt.options import convert, field_types
+from crh_opt.plugins import FORMULATIONS
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,20 @@ class Formulation:
         Smallest action horizon the controller applies (time units). With (11) and (13) the step is
         already at least ``min(r / 2, s_min / V_max)`` away from targets; this floor guarantees
         termination for any formulation (see docs on the termination guarantee).
+    team : bool
+        Pose P_k as a rollout over a team plan (`crh_opt.team`): teams of ``team_size``, their
+        routes by local search warm-started from the previous step, and J = what the headings
+        capture over h_k = ``team_step`` plus the plan's value from there.
+    team_size : int
+        b, the vehicles per team (2: pairs).
+    team_step : float
+        The team formulation's action horizon h_k (time units; events end it earlier).
+    team_passes : int
+        Local-search passes per step (a work bound, so results never depend on machine load).
+    team_tolerance : float
+        Targets that can pay at most this before their reward is spent are left out of plans.
+    default_solver : str
+        The solver used when none is named (``rollout`` for the team formulation).
     """
 
     name: str
@@ -66,6 +82,12 @@ class Formulation:
     discount: float = 1.0
     in_horizon: bool = False
     min_step: float = 1e-6
+    team: bool = False
+    team_size: int = 2
+    team_step: float = 1.0
+    team_passes: int = 50
+    team_tolerance: float = 1e-6
+    default_solver: str = "grid"
 
     def __post_init__(self) -> None:
         if self.capture_timing not in ("center", "boundary"):
@@ -88,6 +110,14 @@ class Formulation:
             raise OptionError(f"formulation {self.name}: discount must be in [0, 1]")
         if not self.min_step > 0.0:
             raise OptionError(f"formulation {self.name}: min_step must be > 0")
+        if self.team_size < 2:
+            raise OptionError(f"formulation {self.name}: team_size must be >= 2")
+        if not self.team_step > 0.0:
+            raise OptionError(f"formulation {self.name}: team_step must be > 0")
+        if self.team_passes < 0:
+            raise OptionError(f"formulation {self.name}: team_passes must be >= 0")
+        if not self.team_tolerance >= 0.0:
+            raise OptionError(f"formulation {self.name}: team_tolerance must be >= 0")
 
     def action_horizon(self, horizon: float, commit_range: float) -> float:
         """Action horizon h_k from the planning horizon H_k, rule (13).
@@ -108,45 +138,53 @@ class Formulation:
         return max(h, self.min_step)
 
 
-FORMULATIONS: dict[str, Formulation] = {
-    "paper": Formulation(
-        "paper",
-        "Seed paper: J (7)-(9) timed at the target point, H_k by (11), h_k by (13).",
-    ),
-    "consistent": Formulation(
-        "consistent",
-        "Paper rules, but J times the capture at the disk boundary, as the simulator does.",
-        capture_timing="boundary",
-    ),
-    "turn-cost": Formulation(
-        "turn-cost",
-        "Consistent J minus a direction-change cost of 1 per unit of (1 - cos) (ref. [10]).",
-        capture_timing="boundary",
-        turn_weight=1.0,
-    ),
-    "wait": Formulation(
-        "wait",
-        "Consistent J where the lead may wait at the target for the helper (Sec. II-B).",
-        capture_timing="boundary",
-        strategy="wait",
-    ),
-    "lookahead": Formulation(
-        "lookahead",
-        "Best first target plus the value of visiting the rest afterwards; boundary timing.",
-        capture_timing="boundary",
-        lookahead=True,
-    ),
-    "lookahead-visits": Formulation(
-        "lookahead-visits",
-        "Lookahead that also counts the visits made on the way (no route through a disk).",
-        capture_timing="boundary",
-        lookahead=True,
-        in_horizon=True,
-    ),
-}
+# The built-in formulations. Each is registered as an entry point of the group
+# ``crh_opt.formulations`` in pyproject.toml, as a plugin's would be (`crh_opt.plugins`).
+PAPER = Formulation(
+    "paper",
+    "Seed paper: J (7)-(9) timed at the target point, H_k by (11), h_k by (13).",
+)
+CONSISTENT = Formulation(
+    "consistent",
+    "Paper rules, but J times the capture at the disk boundary, as the simulator does.",
+    capture_timing="boundary",
+)
+TURN_COST = Formulation(
+    "turn-cost",
+    "Consistent J minus a direction-change cost of 1 per unit of (1 - cos) (ref. [10]).",
+    capture_timing="boundary",
+    turn_weight=1.0,
+)
+WAIT = Formulation(
+    "wait",
+    "Consistent J where the lead may wait at the target for the helper (Sec. II-B).",
+    capture_timing="boundary",
+    strategy="wait",
+)
+LOOKAHEAD = Formulation(
+    "lookahead",
+    "Best first target plus the value of visiting the rest afterwards; boundary timing.",
+    capture_timing="boundary",
+    lookahead=True,
+)
+LOOKAHEAD_VISITS = Formulation(
+    "lookahead-visits",
+    "Lookahead that also counts the visits made on the way (no route through a disk).",
+    capture_timing="boundary",
+    lookahead=True,
+    in_horizon=True,
+)
+TEAM = Formulation(
+    "team",
+    "Rollout over a team plan: pairs with routes by warm-started local search; J = what the "
+    "headings capture over h_k plus the plan's value from there (crh_opt.team).",
+    capture_timing="boundary",
+    team=True,
+    default_solver="rollout",
+)
 # The toolkit's best formulation, chosen by measurement (reports/formulations.md).
-FORMULATIONS["recommended"] = dataclasses.replace(
-    FORMULATIONS["lookahead-visits"],
+RECOMMENDED = dataclasses.replace(
+    LOOKAHEAD_VISITS,
     name="recommended",
     description="The toolkit's best measured formulation: currently `lookahead-visits` "
     "(see reports/formulations.md).",
@@ -163,7 +201,8 @@ def get_formulation(name: str) -> Formulation:
     Parameters
     ----------
     name : str
-        A key of `FORMULATIONS`, optionally followed by ``:`` and overrides.
+        A registered formulation (`crh_opt.plugins.FORMULATIONS`), optionally followed by ``:``
+        and overrides.
 
     Returns
     -------
@@ -171,11 +210,9 @@ def get_formulation(name: str) -> Formulation:
         The formulation.
     """
     base_name, _, overrides = name.partition(":")
-    try:
-        base = FORMULATIONS[base_name]
-    except KeyError:
-        choices = ", ".join(sorted(FORMULATIONS))
-        raise OptionError(f"unknown formulation {base_name!r} (choose from {choices})") from None
+    base = FORMULATIONS.lookup(base_name)
+    if base.name != base_name:
+        raise OptionError(f"formulation {base_name!r}: its plugin names it {base.name!r}")
     if not overrides:
         return base
     kinds = field_types(Formulation)

@@ -1,4 +1,9 @@
-"""Exact first entry of straight-line motion into disks (segment-disk intersection)."""
+"""Straight-line motion against disks: exact first entry times, and which segments enter.
+
+The one home of the segment-disk tests: the simulator times captures with `first_entry_times`,
+and the in-horizon formulations ask `segments_enter_disks` which targets a planned segment
+visits.
+"""
 
 from __future__ import annotations
 
@@ -44,3 +49,36 @@ def first_entry_times(
     out[approaching] = s[approaching]
     out[c0 <= 0.0] = 0.0
     return out
+
+
+def segments_enter_disks(
+    starts: np.ndarray, ends: np.ndarray, centers: np.ndarray, radii: np.ndarray
+) -> np.ndarray:
+    """Which disks some vehicle's segment enters: closest approach within the radius, exact.
+
+    Parameters
+    ----------
+    starts : numpy.ndarray
+        Segment starts, shape (M, 2) (shared by every batch row) or (B, M, 2).
+    ends : numpy.ndarray
+        Segment ends, shape (B, M, 2).
+    centers : numpy.ndarray
+        Disk centers, shape (N, 2).
+    radii : numpy.ndarray
+        Disk radii, shape (N,).
+
+    Returns
+    -------
+    numpy.ndarray
+        Boolean, shape (B, N): True where the segment of any of the M vehicles comes within the
+        radius of the center (a zero-length segment is its start point).
+    """
+    x = np.asarray(starts, dtype=float)
+    d = (np.asarray(ends, dtype=float) - x)[..., None, :]
+    rel = np.asarray(centers, dtype=float)[None, None, :, :] - x[..., :, None, :]
+    # The floor keeps a zero-length segment finite (s = 0: its start point).
+    length2 = np.maximum((d * d).sum(-1), 1e-300)
+    s = np.clip((rel * d).sum(-1) / length2, 0.0, 1.0)
+    gap = rel - s[..., None] * d
+    near = np.sqrt((gap * gap).sum(-1)) <= np.asarray(radii, dtype=float)
+    return np.asarray(near.any(axis=-2))

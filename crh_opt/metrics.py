@@ -1,9 +1,10 @@
-"""Mission metrics beyond reward: stationarity and oscillation measures."""
+"""Mission metrics: ratios to a bound, stationarity and oscillation measures."""
 
 from __future__ import annotations
 
 import itertools
 import math
+from typing import Any
 
 import numpy as np
 
@@ -83,4 +84,36 @@ def mission_metrics(result: MissionResult) -> dict[str, float | int | bool | Non
         "reversals": heading_reversals(result),
         "distance": distance,
         "distance_per_reward": distance / reward if reward > 0 else None,
+    }
+
+
+def bound_ratios(reward: float, completion: float | None, bound: Any) -> dict[str, float | None]:
+    """How a mission compares with a bound result: the one place these ratios are computed.
+
+    Parameters
+    ----------
+    reward : float
+        The mission's total expected reward.
+    completion : float or None
+        Its completion time (None when nothing was captured).
+    bound : object
+        A bound result with ``bound``, ``min_completion_time`` and ``completion_time_of_best``.
+
+    Returns
+    -------
+    dict
+        ``reward_ratio`` (reward / bound), ``time_ratio_to_min`` (completion / the lower bound
+        on the minimum completion time) and ``time_ratio_to_best`` (completion / the bound's
+        best sequence's completion time); None where a figure is missing or not positive.
+    """
+    value = bound.bound
+    ok = value is not None and math.isfinite(value) and value > 0
+
+    def ratio(den: float | None) -> float | None:
+        return completion / den if ok and completion is not None and den else None
+
+    return {
+        "reward_ratio": reward / value if ok else None,
+        "time_ratio_to_min": ratio(bound.min_completion_time),
+        "time_ratio_to_best": ratio(bound.completion_time_of_best),
     }

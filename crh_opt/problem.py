@@ -9,14 +9,19 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from crh_opt.continuation import continuation
 from crh_opt.formulations import Formulation
+from crh_opt.geometry import segments_enter_disks
 from crh_opt.objective import TargetArrays, TargetTerm, evaluate_positions, evaluate_terms
 from crh_opt.scenario import Scenario
 from crh_opt.state import MissionState
+
+if TYPE_CHECKING:
+    from crh_opt.team import TeamContext
 
 TWO_PI = 2.0 * np.pi
 
@@ -53,6 +58,9 @@ class PkProblem:
         lookahead) it must be the first target scored (see `crh_opt.objective`).
     formulation : str
         Name of the formulation that posed the problem.
+    team : TeamContext or None
+        Under a team formulation, the teams, their plan and the step: the objective is then the
+        rollout value (`crh_opt.team`) instead of J.
     """
 
     time: float
@@ -67,6 +75,7 @@ class PkProblem:
     turn_weight: float = 0.0
     formulation: str = "paper"
     in_horizon: bool = False
+    team: TeamContext | None = None
     _evaluations: list[int] = field(default_factory=lambda: [0], repr=False)
 
     @property
@@ -116,6 +125,8 @@ class PkProblem:
         """
         u = np.atleast_2d(np.asarray(headings, dtype=float))
         self._evaluations[0] += u.shape[0]
+        if self.team is not None:
+            return self.team.values(u)
         ends = self.project(u)
         forced = self.entered(ends) if self.in_horizon else None
         value = evaluate_positions(ends, self.speeds, self.time + self.horizon, self.targets,
@@ -138,14 +149,8 @@ class PkProblem:
             True where the segment from ``positions`` to ``ends`` of any vehicle comes within
             s_j of y_j (closest approach of the segment, exact).
         """
-        x = self.positions[None, :, None, :]
-        d = (ends - self.positions)[:, :, None, :]
-        rel = self.targets.positions[None, None, :, :] - x
-        length2 = np.maximum((d * d).sum(-1), 1e-300)
-        s = np.clip((rel * d).sum(-1) / length2, 0.0, 1.0)
-        gap = rel - s[..., None] * d
-        near = np.sqrt((gap * gap).sum(-1)) <= self.targets.size
-        return np.asarray(near.any(axis=1))
+        return segments_enter_disks(self.positions, ends, self.targets.positions,
+                                    self.targets.size)
 
     def objective(self, headings: np.ndarray) -> float:
         """The formulation's objective at one heading vector (for ``paper``: J of (7)-(9)).
@@ -284,7 +289,11 @@ def planning_horizon(
 
 
 def build_problem(
-    scenario: Scenario, state: MissionState, formulation: Formulation, commit_range: float
+    scenario: Scenario,
+    state: MissionState,
+    formulation: Formulation,
+    commit_range: float,
+    previous: PkProblem | None = None,
 ) -> PkProblem | None:
     """Pose P_k at ``state`` under ``formulation``.
 
@@ -298,6 +307,8 @@ def build_problem(
         How to pose the problem.
     commit_range : float
         The commit range r of (13).
+    previous : PkProblem, optional
+        The problem of the previous step: a team formulation warm-starts its plan from it.
 
     Returns
     -------
@@ -313,6 +324,21 @@ def build_problem(
     targets = target_arrays(scenario, tj, vi, formulation.capture_timing)
     if formulation.strategy == "wait":
         targets = dataclasses.replace(targets, wait=True)
+    if formulation.team:
+        # Imported here: the team kernels (numba, networkx) load only when a team formulation
+        # is used, so the command line and the other formulations start fast.
+        from crh_opt.team import team_context
+
+        team = team_context(
+            targets, positions, speeds, float(state.time), scenario.mission_time, vi, tj,
+            team_size=formulation.team_size, step=formulation.team_step,
+            passes=formulation.team_passes, tolerance=formulation.team_tolerance,
+            previous=previous.team if previous is not None else None)
+        return PkProblem(
+            time=float(state.time), horizon=team.step, action_horizon=team.step,
+            positions=positions, speeds=speeds, headings=np.array(state.headings[vi], dtype=float),
+            vehicle_index=vi, target_index=tj, targets=targets, formulation=formulation.name,
+            team=team)
     horizon = planning_horizon(positions, speeds, targets.positions)
     if formulation.lookahead:
         cont = continuation(targets, positions, speeds, state.time + horizon, speeds * horizon,

@@ -5,9 +5,16 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
+from crh_opt.errors import CrhError
+
 RESULT_FORMAT = "crh-result/1"
+
+
+class ResultError(CrhError):
+    """A mission result that breaks its invariants, or a ``crh-result/1`` file that is not one."""
 # Keys that record wall-clock time; they are the only ones allowed to differ between two runs
 # with the same seed, and `to_json(timing=False)` leaves them out.
 TIMING_KEYS = frozenset({"elapsed_s", "solve_time_s", "wall_time_s"})
@@ -138,13 +145,24 @@ class MissionResult:
     policy: str = "crh"
 
     def __post_init__(self) -> None:
-        # Self-check: a result that breaks these is a simulator bug, never a user error.
+        # Self-check, kept under ``python -O``: from the simulator a broken result is a bug; from
+        # a file (`load_result`) it is bad input, and the message names what is wrong.
         times = [c.time for c in self.captures]
-        assert times == sorted(times), "captures out of time order"
-        assert len({c.target for c in self.captures}) == len(self.captures), "target visited twice"
-        assert all(0.0 <= c.probability <= 1.0 for c in self.captures), "probability out of [0,1]"
-        assert all(math.isfinite(c.reward) for c in self.captures), "non-finite reward"
-        assert len(self.times) == len(self.positions), "trajectory times/positions mismatch"
+        checks = [
+            (times == sorted(times), "captures out of time order"),
+            (len({c.target for c in self.captures}) == len(self.captures),
+             "a target is captured twice"),
+            (all(0.0 <= c.probability <= 1.0 for c in self.captures),
+             "a capture probability is outside [0, 1]"),
+            (all(math.isfinite(c.reward) for c in self.captures), "a capture reward is not finite"),
+            (len(self.times) == len(self.positions),
+             "trajectory times and positions differ in length"),
+            (all(len(row) == len(self.vehicles) for row in self.positions),
+             "a trajectory row does not have one entry per vehicle"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise ResultError(f"result {self.scenario}: {message}")
 
     @property
     def total_reward(self) -> float:
@@ -172,6 +190,11 @@ class MissionResult:
     def solve_time_s(self) -> float:
         """Total wall time spent solving P_k."""
         return math.fsum(s.elapsed_s for s in self.steps)
+
+    @property
+    def fallbacks(self) -> int:
+        """Steps whose P_k the fallback solver answered because the primary one failed."""
+        return sum(1 for s in self.steps if s.fallback)
 
     @property
     def problems_solved(self) -> int:
@@ -205,6 +228,7 @@ class MissionResult:
             "end_time": self.end_time,
             "end_reason": self.end_reason,
             "all_visited": self.all_visited,
+            "targets": list(self.targets),
             "captures": [c.to_dict() for c in self.captures],
             "failures": dict(self.failures),
             "trajectory": {
@@ -218,7 +242,7 @@ class MissionResult:
                 "problems_solved": self.problems_solved,
                 "steps": len(self.steps),
                 "evaluations": sum(s.evaluations for s in self.steps),
-                "fallbacks": sum(1 for s in self.steps if s.fallback),
+                "fallbacks": self.fallbacks,
                 "solve_time_s": self.solve_time_s,
             },
             "steps": [s.to_dict() for s in self.steps],
@@ -260,7 +284,9 @@ class MissionResult:
             f"captures {len(self.captures)}/{len(self.targets)}, completion time "
             + ("-" if self.completion_time is None else f"{self.completion_time:.4f}")
             + f", mission ended at {self.end_time:.4f} ({self.end_reason})",
-            f"P_k solved {self.problems_solved}, solver time {self.solve_time_s:.3f} s",
+            f"P_k solved {self.problems_solved}, solver time {self.solve_time_s:.3f} s"
+            + (f", {self.fallbacks} solved by the fallback solver after the primary failed"
+               if self.fallbacks else ""),
         ]
         for c in self.captures:
             helper = c.helper or "-"
@@ -290,3 +316,87 @@ def strip_timing(value: Any) -> Any:
     if isinstance(value, list):
         return [strip_timing(v) for v in value]
     return value
+
+
+def result_from_dict(doc: dict[str, Any], source: str = "result") -> MissionResult:
+    """Rebuild a `MissionResult` from its ``crh-result/1`` document (`MissionResult.to_dict`).
+
+    Wall-clock fields left out by ``timing=False`` come back as 0.
+
+    Parameters
+    ----------
+    doc : dict
+        The document.
+    source : str
+        Where it came from, for messages.
+
+    Returns
+    -------
+    MissionResult
+        The same result that wrote the document.
+    """
+    if not isinstance(doc, dict) or doc.get("format") != RESULT_FORMAT:
+        raise ResultError(f"{source}: format: expected {RESULT_FORMAT!r}")
+    try:
+        trajectory = doc["trajectory"]
+        captures = tuple(
+            Capture(target=c["target"], time=float(c["time"]), lead=c["lead"],
+                    helper=c["helper"], distance=c["distance"],
+                    probability=float(c["probability"]), target_reward=float(c["target_reward"]),
+                    reward=float(c["reward"]), success=c.get("success"))
+            for c in doc["captures"]
+        )
+        steps = tuple(
+            StepRecord(index=int(s["index"]), time=float(s["time"]), trigger=s["trigger"],
+                       horizon=s["horizon"], action_horizon=s["action_horizon"],
+                       applied=float(s["applied"]), headings=tuple(s["headings"]),
+                       objective=s["objective"], evaluations=int(s["evaluations"]),
+                       elapsed_s=float(s.get("elapsed_s", 0.0)), status=s["status"],
+                       solver=s["solver"], fallback=bool(s["fallback"]))
+            for s in doc["steps"]
+        )
+        return MissionResult(
+            scenario=doc["scenario"],
+            solver=dict(doc["solver"]),
+            formulation=doc["formulation"],
+            seed=doc["seed"],
+            sampled=doc.get("realized_reward") is not None,
+            captures=captures,
+            end_time=float(doc["end_time"]),
+            end_reason=doc["end_reason"],
+            vehicles=tuple(trajectory["vehicles"]),
+            targets=tuple(doc["targets"]),
+            times=tuple(float(t) for t in trajectory["times"]),
+            positions=tuple(
+                tuple(None if p is None else (float(p[0]), float(p[1])) for p in row)
+                for row in trajectory["positions"]
+            ),
+            steps=steps,
+            failures={k: float(v) for k, v in doc["failures"].items()},
+            policy=doc["policy"],
+        )
+    except KeyError as exc:
+        raise ResultError(f"{source}: missing field {exc.args[0]!r}") from None
+    except (TypeError, ValueError, AttributeError) as exc:
+        raise ResultError(f"{source}: malformed field: {exc}") from None
+
+
+def load_result(path: str | Path) -> MissionResult:
+    """Read a ``crh-result/1`` JSON file back into a `MissionResult`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file ``crh-opt simulate --json --out`` (or `MissionResult.to_json`) wrote.
+
+    Returns
+    -------
+    MissionResult
+        The result; ``result.to_json()`` reproduces the file when it was written with timing.
+    """
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ResultError(f"{p}: not JSON: {exc.msg} (line {exc.lineno})") from None
+    return result_from_dict(doc, str(p))

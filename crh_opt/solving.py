@@ -8,11 +8,16 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from crh_opt.errors import OptionError
+from crh_opt.formulations import Formulation
+from crh_opt.options import build_options
+from crh_opt.plugins import SOLVERS
 from crh_opt.problem import PkProblem, wrap_angle
 
 
@@ -126,3 +131,89 @@ def make_result(
         solver=solver,
         info=dict(info or {}),
     )
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """A solver registry entry (entry-point group ``crh_opt.solvers``).
+
+    Attributes
+    ----------
+    options : type
+        The options dataclass (validated in ``__post_init__``).
+    factory : callable
+        ``(options, rng) -> Solver``.
+    summary : str
+        One line for listings.
+    supports : callable
+        ``supports(formulation) -> bool``: whether the solver handles that formulation's
+        objective natively. Pairs it does not are refused before any work (`check_supported`),
+        so a result labelled with a solver was produced by it.
+    """
+
+    options: type
+    factory: Callable[[Any, np.random.Generator], Solver]
+    summary: str
+    supports: Callable[[Formulation], bool] = field(default=lambda form: not form.team)
+
+
+def check_supported(solver: str, formulation: Formulation) -> None:
+    """Refuse a solver and formulation that do not go together, in one line.
+
+    Parameters
+    ----------
+    solver : str
+        A registered solver.
+    formulation : Formulation
+        The formulation.
+    """
+    if not SOLVERS.lookup(solver).supports(formulation):
+        fits = [name for name, spec in SOLVERS.items() if spec.supports(formulation)]
+        raise OptionError(f"solver {solver} does not support formulation {formulation.name!r} "
+                          f"(solvers that do: {', '.join(fits) or 'none'})")
+
+
+def make_solver(
+    name: str,
+    options: Mapping[str, Any] | None = None,
+    rng: np.random.Generator | None = None,
+) -> Solver:
+    """Build a registered solver from raw options.
+
+    Parameters
+    ----------
+    name : str
+        A registered solver (`crh_opt.plugins.SOLVERS`).
+    options : Mapping, optional
+        Option values (strings are converted by the option's type).
+    rng : numpy.random.Generator, optional
+        Randomness for seeded solvers; a fixed default is used if omitted.
+
+    Returns
+    -------
+    Solver
+        The solver.
+    """
+    spec = SOLVERS.lookup(name)
+    opts: Any = build_options(spec.options, options or {}, f"solver {name}")
+    return spec.factory(opts, rng if rng is not None else np.random.default_rng(0))
+
+
+def solver_description(name: str, options: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Name and fully resolved options of a solver, as recorded in results.
+
+    Parameters
+    ----------
+    name : str
+        Solver name.
+    options : Mapping, optional
+        Raw options.
+
+    Returns
+    -------
+    dict
+        ``{"name": ..., "options": {...}}``.
+    """
+    spec = SOLVERS.lookup(name)
+    return {"name": name,
+            "options": asdict(build_options(spec.options, options or {}, f"solver {name}"))}

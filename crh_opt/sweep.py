@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -24,10 +23,12 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from crh_opt.bounding import compute_bound
 from crh_opt.errors import OptionError
+from crh_opt.metrics import bound_ratios
 
 ROW_FORMAT = "crh-sweep-row/1"
-_PACKAGES = ("crh_opt", "solvers", "bounds")
+_PACKAGES = ("crh_opt", "solvers", "bounds", "policies")
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,9 @@ class Task:
 
 
 def code_version() -> str:
-    """A short hash of the toolkit's source (crh_opt, solvers, bounds): changes with the code.
+    """A short hash of the toolkit's source (crh_opt, solvers, bounds, policies).
+
+    It changes whenever the code does.
 
     Returns
     -------
@@ -141,14 +144,24 @@ def expand(
     list of Task
         In a fixed order.
     """
+    from crh_opt.formulations import get_formulation
+    from crh_opt.solving import check_supported
+
     opts = tuple(sorted((solver_options or {}).items()))
     seeds = list(seeds)
-    return [
-        Task(family=f, seed=s, solver=sv, formulation=fo, policy=po, solver_options=opts,
-             bound=bound)
-        for f in families for sv in solvers for fo in formulations for po in policies
-        for s in seeds
-    ]
+    tasks = []
+    for f in families:
+        for sv in solvers:
+            for fo in formulations:
+                # "" stands for the formulation's own default solver, resolved here so that
+                # keys and rows name the solver that ran.
+                solver = sv or get_formulation(fo).default_solver
+                for po in policies:
+                    if po == "crh":
+                        check_supported(solver, get_formulation(fo))
+                    tasks += [Task(family=f, seed=s, solver=solver, formulation=fo, policy=po,
+                                   solver_options=opts, bound=bound) for s in seeds]
+    return tasks
 
 
 def run_task(task: Task) -> dict[str, Any]:
@@ -164,7 +177,7 @@ def run_task(task: Task) -> dict[str, Any]:
     dict
         The row: task fields, mission figures, metrics, bound figures and ratios.
     """
-    from crh_opt.api import simulate_policy
+    from crh_opt.api import simulate
     from crh_opt.families import get_family
     from crh_opt.metrics import mission_metrics
     from crh_opt.scenario import load_scenario
@@ -172,9 +185,9 @@ def run_task(task: Task) -> dict[str, Any]:
     sc = get_family(task.family).generate(task.seed) if task.family else load_scenario(
         task.path or "")
     started = time.perf_counter()
-    result = simulate_policy(sc, policy=task.policy, solver=task.solver,
-                             solver_options=dict(task.solver_options),
-                             formulation=task.formulation, seed=task.seed)
+    result = simulate(sc, policy=task.policy, solver=task.solver,
+                      solver_options=dict(task.solver_options),
+                      formulation=task.formulation, seed=task.seed)
     wall = time.perf_counter() - started
     row: dict[str, Any] = {
         "family": task.family, "scenario": sc.name, "seed": task.seed, "solver": task.solver,
@@ -182,7 +195,8 @@ def run_task(task: Task) -> dict[str, Any]:
         "policy": task.policy, "vehicles": len(sc.vehicles), "targets": len(sc.targets),
         "reward": result.total_reward, "completion_time": result.completion_time,
         "end_time": result.end_time, "end_reason": result.end_reason,
-        "problems_solved": result.problems_solved, "solve_time_s": result.solve_time_s,
+        "problems_solved": result.problems_solved, "fallbacks": result.fallbacks,
+        "solve_time_s": result.solve_time_s,
         "wall_time_s": wall, **mission_metrics(result),
     }
     if task.bound:
@@ -191,19 +205,13 @@ def run_task(task: Task) -> dict[str, Any]:
 
 
 def _bound_row(sc: Any, method: str, reward: float, completion: float | None) -> dict[str, Any]:
-    from bounds import compute_bound
-
     b = compute_bound(sc, method)
     out: dict[str, Any] = {
         "bound_method": method, "bound": b.bound, "bound_status": b.status,
         "bound_completion_time": b.completion_time_of_best,
         "bound_min_completion_time": b.min_completion_time, "bound_elapsed_s": b.elapsed_s,
     }
-    bound = b.bound if b.bound is not None and math.isfinite(b.bound) and b.bound > 0 else None
-    out["reward_ratio"] = reward / bound if bound is not None else None
-    bt = b.completion_time_of_best
-    out["time_ratio"] = (completion / bt if bound is not None and completion is not None and bt
-                         else None)
+    out.update(bound_ratios(reward, completion, b))
     return out
 
 

@@ -65,7 +65,9 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             "reward_ratio": ratio,
             "reward_ratio_below_0_85": sum(1 for x in _finite([r.get("reward_ratio")
                                                                for r in rs]) if x < 0.85),
-            "time_ratio": _stats([r.get("time_ratio") for r in rs]),
+            # Rows written before the key was split call it time_ratio (same meaning).
+            "time_ratio_to_best": _stats([r.get("time_ratio_to_best", r.get("time_ratio"))
+                                          for r in rs]),
             "stationary_share": sum(1 for r in rs if r["all_visited"]) / len(rs),
             "reversals": _stats([r["reversals"] for r in rs]),
             "distance_per_reward": _stats([r.get("distance_per_reward") for r in rs]),
@@ -114,8 +116,8 @@ def markdown(summary: Sequence[dict[str, Any]], title: str, command: str,
             f"| {g['family']} | {g['solver']} | {g['formulation']} | {g['policy']} | "
             f"{g['missions']} | {_fmt(g['reward_ratio']['mean'])} | "
             f"{_fmt(g['reward_ratio']['min'])} | {_fmt(g['reward_ratio']['std'])} | "
-            f"{g['reward_ratio_below_0_85']} | {_fmt(g['time_ratio']['mean'])} | "
-            f"{_fmt(g['time_ratio']['max'])} | {g['stationary_share']:.3f} | "
+            f"{g['reward_ratio_below_0_85']} | {_fmt(g['time_ratio_to_best']['mean'])} | "
+            f"{_fmt(g['time_ratio_to_best']['max'])} | {g['stationary_share']:.3f} | "
             f"{_fmt(g['reversals']['mean'], 1)} | {_fmt(g['distance_per_reward']['mean'])} | "
             f"{_fmt(None if per is None else 1e3 * per, 2)} |")
     lines += ["", "reward/bound: CRH expected reward over the bound of the row's method; time "

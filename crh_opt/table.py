@@ -15,7 +15,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from crh_opt.bounding import compute_bound
 from crh_opt.fileio import atomic_write, atomic_write_text
+from crh_opt.metrics import bound_ratios
 from crh_opt.scenario import Scenario
 
 COLUMNS = [
@@ -25,13 +27,13 @@ COLUMNS = [
     ("reward_ratio", "CRH / bound"),
     ("time_lower_bound", "ES time lower bound"),
     ("completion_time", "CRH time"),
-    ("time_ratio", "CRH time / ES time"),
+    ("time_ratio_to_min", "CRH time / min time"),
 ]
 
 
 def table_row(
     scenario: Scenario,
-    solver: str = "grid",
+    solver: str | None = None,
     solver_options: Mapping[str, Any] | None = None,
     formulation: str | None = None,
     bound_method: str = "exhaustive",
@@ -59,22 +61,18 @@ def table_row(
     dict
         The row (see the module docstring).
     """
-    from bounds import compute_bound
     from crh_opt.api import simulate
 
     result = simulate(scenario, solver, solver_options, formulation, seed)
     b = compute_bound(scenario, bound_method)
     reward, done = result.total_reward, result.completion_time
-    bound = b.bound if b.bound is not None and b.bound > 0 else None
     return {
         "scenario": scenario.name,
         "bound": b.bound,
         "reward": reward,
-        "reward_ratio": reward / bound if bound is not None else None,
+        **bound_ratios(reward, done, b),
         "time_lower_bound": b.min_completion_time,
         "completion_time": done,
-        "time_ratio": done / b.min_completion_time
-        if done is not None and b.min_completion_time else None,
         "bound_completion_time": b.completion_time_of_best,
         "bound_method": bound_method,
         "bound_status": b.status,

@@ -25,16 +25,21 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
+from typing_extensions import override
 
-from crh_opt.controller import Decision
+from crh_opt.bounding import compute_bound
+from crh_opt.controller import Decision, Policy
+from crh_opt.errors import OptionError
+from crh_opt.plugins import PolicySpec
 from crh_opt.scenario import Scenario
 from crh_opt.solving import SolveResult
 from crh_opt.state import MissionState
 
 
-class AssignmentPolicy:
+class AssignmentPolicy(Policy):
     """Fly the step model's best visiting sequence, re-planned at every event.
 
     Parameters
@@ -61,18 +66,11 @@ class AssignmentPolicy:
         self._goals: dict[int, int] = {}
         self._first: tuple[int, int, int] | None = None
 
+    @override
     def decide(self, state: MissionState) -> Decision:
         """Plan the visiting sequence at ``state`` and head for its first visits.
 
-        Parameters
-        ----------
-        state : MissionState
-            The current mission state.
-
-        Returns
-        -------
-        Decision
-            Headings held until the next event (``duration`` is infinite).
+        Headings are held until the next event (the decision's ``duration`` is infinite).
         """
         started = time.perf_counter()
         headings = np.array(state.headings, dtype=float)
@@ -116,8 +114,11 @@ class AssignmentPolicy:
         return Decision(headings=headings, duration=duration, result=result, status=status)
 
     def _waiting(self, state: MissionState) -> tuple[int, int, float] | None:
-        """The first visit's vehicle that must wait for its partner, its target, and the time
-        until it reaches the hold circle (None when the partner is already within d*)."""
+        """The first visit's vehicle that must wait for its partner, its target, and the time.
+
+        The time is until it reaches the hold circle; None when the partner is already within
+        d*.
+        """
         if self._first is None:
             return None
         j, a, b = self._first
@@ -139,7 +140,6 @@ class AssignmentPolicy:
               ) -> tuple[dict[int, int], tuple[int, int, int] | None, float, int, str]:
         from bounds.feasible import feasible_sequence
         from bounds.model import step_model
-        from bounds.registry import compute_bound
 
         model = step_model(self.scenario, time=state.time, positions=state.positions,
                            targets=active)
@@ -165,3 +165,36 @@ class AssignmentPolicy:
             j, a, b = visits[0]
             first = (int(active[j]), int(alive[a]), int(alive[b]))
         return goals, first, value, evaluations, status
+
+
+@dataclass(frozen=True)
+class AssignmentOptions:
+    """Options of the ``assignment`` policy (see `AssignmentPolicy`).
+
+    Attributes
+    ----------
+    exhaustive_limit : int
+        Largest number of present targets solved exactly.
+    time_limit : float
+        Seconds allowed to one plan.
+    loiter_step : float
+        Time between heading updates while loitering.
+    """
+
+    exhaustive_limit: int = 8
+    time_limit: float = 5.0
+    loiter_step: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.exhaustive_limit < 0:
+            raise OptionError("policy assignment: exhaustive_limit must be >= 0")
+        if not (self.time_limit > 0 and self.loiter_step > 0):
+            raise OptionError("policy assignment: time_limit and loiter_step must be > 0")
+
+
+SPEC = PolicySpec(
+    AssignmentOptions,
+    lambda scenario, o, rng: AssignmentPolicy(scenario, o.exhaustive_limit, o.time_limit,
+                                              o.loiter_step),
+    "explicit assignment: fly the step model's best sequence, re-planned at events",
+)

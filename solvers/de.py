@@ -13,9 +13,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from typing_extensions import override
 
 from crh_opt.problem import PkProblem
-from crh_opt.solving import SolveResult, make_result
+from crh_opt.solving import Solver, SolveResult, make_result
 from solvers.options import require
 
 
@@ -49,7 +50,7 @@ class DEOptions:
         require(self.tol >= 0.0, "scipy-de", f"tol must be >= 0, got {self.tol}")
 
 
-class DESolver:
+class DESolver(Solver):
     """Differential evolution on the true J (see the module docstring).
 
     Parameters
@@ -72,19 +73,11 @@ class DESolver:
 
         self._de = differential_evolution
 
+    @override
     def solve(self, problem: PkProblem) -> SolveResult:
-        """Solve P_k by differential evolution.
+        """Solve P_k by differential evolution: scipy's best point, scored by the true J.
 
-        Parameters
-        ----------
-        problem : PkProblem
-            The problem.
-
-        Returns
-        -------
-        SolveResult
-            scipy's best point scored by the true J; ``info`` has ``generations`` and
-            ``message``.
+        ``info`` has ``generations`` and ``message``.
         """
         started = time.perf_counter()
         before = problem.evaluations

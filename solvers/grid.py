@@ -13,9 +13,10 @@ Each vehicle's heading ranges over ``resolution`` equally spaced angles
   full sweep improves nothing (or ``sweeps`` sweeps). Pairs rather than single vehicles because J
   couples vehicles in pairs (lead and helper of a target): moving one vehicle at a time stalls
   where a target needs both to change course together.
-- **Local refinement** (``refine`` > 0): a pattern search around the best cell over the product
-  of {-s, 0, +s} per vehicle, s starting at half the grid spacing and halved whenever the centre
-  is best, ``refine`` halvings in all. It can only improve the objective.
+- **Local refinement** (``refine`` > 0): the pattern search of `solvers.pointwise` around the
+  best cell over the product of {-s, 0, +s} per vehicle, s starting at half the grid spacing and
+  halved whenever the centre is best, ``refine`` halvings in all. It can only improve the
+  objective.
 
 Scoring uses the factored, compiled kernel of `solvers.factored` (``kernel=True``, the default),
 which equals `PkProblem.objective_batch` to rounding. When the factored kernel cannot represent
@@ -32,9 +33,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from typing_extensions import override
 
 from crh_opt.problem import PkProblem
-from crh_opt.solving import SolveResult, make_result
+from crh_opt.solving import Solver, SolveResult, make_result
 from solvers import pointwise
 from solvers.factored import FactoredTerms, factor_terms, product_best, warm_up
 from solvers.options import require
@@ -131,7 +133,7 @@ class _Scorer:
         return best_value, choice[rows, np.array(np.unravel_index(best_flat, shape))]
 
 
-class GridSolver:
+class GridSolver(Solver):
     """Grid search over headings (see the module docstring).
 
     Parameters
@@ -149,19 +151,12 @@ class GridSolver:
         if self.options.kernel:
             warm_up()
 
+    @override
     def solve(self, problem: PkProblem) -> SolveResult:
-        """Solve P_k on the grid.
+        """Solve P_k on the grid: the best grid (or refined) headings.
 
-        Parameters
-        ----------
-        problem : PkProblem
-            The problem.
-
-        Returns
-        -------
-        SolveResult
-            Best grid (or refined) headings and stats; ``info`` has ``strategy``,
-            ``resolution``, ``kernel``, ``grid_objective`` and, after refinement, ``refined``.
+        ``info`` has ``strategy``, ``resolution``, ``kernel``, ``grid_objective`` and, after
+        refinement, ``refined``.
         """
         started = time.perf_counter()
         m, res = problem.num_vehicles, self.options.resolution
@@ -188,10 +183,11 @@ class GridSolver:
             info["sweeps"] = sweeps
         evaluations = scorer.evaluations
         if self.options.refine:
-            best, value, spent = pattern_search(problem, best, np.pi / res, self.options.refine,
-                                                self.options.kernel, value)
+            moved, _values, spent = pointwise.pattern_search(
+                problem, best, np.pi / res, self.options.refine, compiled=self.options.kernel)
             evaluations += spent
-            info["refined"] = value > info["grid_objective"]  # type: ignore[operator]
+            info["refined"] = bool(np.any(moved[0] != best))
+            best = moved[0]
         return make_result(
             problem,
             best,
@@ -228,65 +224,3 @@ class GridSolver:
             if not improved:
                 break
         return value, current, sweeps
-
-
-def pattern_search(
-    problem: PkProblem,
-    start: np.ndarray,
-    step: float,
-    halvings: int,
-    kernel: bool = True,
-    value: float = -np.inf,
-) -> tuple[np.ndarray, float, int]:
-    """Derivative-free local search on the true J over the stencil {-s, 0, +s}^M.
-
-    Moves to the stencil's best point while it strictly improves; otherwise halves s, until
-    ``halvings`` halvings. Scoring the whole product (not only the 2M axis points) lets it follow
-    ridges that are not aligned with an axis, such as the kink where the helper's distance
-    equals d*.
-
-    Parameters
-    ----------
-    problem : PkProblem
-        The problem.
-    start : numpy.ndarray
-        Starting headings (M,).
-    step : float
-        Initial stencil step s (radians).
-    halvings : int
-        How many times s is halved before stopping.
-    kernel : bool
-        Score with the compiled factored kernel (else `PkProblem.objective_batch`).
-    value : float
-        Known objective at ``start`` (returned if nothing better is found).
-
-    Returns
-    -------
-    tuple
-        ``(headings, objective, evaluations)``.
-    """
-    m = problem.num_vehicles
-    offsets = np.array([-1.0, 0.0, 1.0])
-    choice = np.tile(np.arange(3, dtype=np.int64), (m, 1))
-    counts = np.full(m, 3, dtype=np.int64)
-    centre_choice = np.ones((m, 1), dtype=np.int64)
-    ones = np.ones(m, dtype=np.int64)
-    current = np.array(start, dtype=float)
-    spent, done = 0, 0
-    # Moves strictly improve J; the cap only guards against endless creeping on a plateau edge.
-    for _ in range(50 * max(halvings, 1)):
-        if done >= halvings:
-            break
-        # Centre and neighbours are scored by the same scorer, so moves compare like with like.
-        scorer = _Scorer(problem, current[:, None] + step * offsets[None, :], kernel)
-        v, idx = scorer.best(choice, counts)
-        centre, _ = scorer.best(centre_choice, ones)
-        spent += scorer.evaluations
-        if v > centre + 1e-12 * max(1.0, abs(centre)):
-            current = current + step * offsets[idx]
-            value = v
-        else:
-            value = max(value, centre)
-            step *= 0.5
-            done += 1
-    return current, value, spent

@@ -35,9 +35,11 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from typing_extensions import override
 
+from crh_opt.formulations import Formulation
 from crh_opt.problem import PkProblem, wrap_angle
-from crh_opt.solving import SolveResult, make_result
+from crh_opt.solving import Solver, SolveResult, make_result
 from solvers import pointwise
 from solvers.features import unsupported
 from solvers.options import require
@@ -50,6 +52,25 @@ if TYPE_CHECKING:
 START_CHOICES = ("headings", "toward", "best", "screen")
 # What the smoothed J of solvers.smooth models besides (7)-(9).
 SUPPORTED = frozenset({"turn_weight", "capture_offset"})
+
+
+def ipopt_supports(formulation: Formulation) -> bool:
+    """Whether the smoothed J models ``formulation``'s objective (so IPOPT optimises it).
+
+    Parameters
+    ----------
+    formulation : Formulation
+        The formulation.
+
+    Returns
+    -------
+    bool
+        False for waiting, lookahead, visits on the way and team formulations.
+    """
+    return not (formulation.team or formulation.lookahead or formulation.in_horizon
+                or formulation.strategy == "wait")
+
+
 POLISH_STEP = 0.02  # radians: a few times the smoothing's displacement of the optimum
 SUCCESS = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 
@@ -157,7 +178,7 @@ class LocalRun:
     stage_headings: tuple[np.ndarray, ...]
 
 
-class IpoptSolver:
+class IpoptSolver(Solver):
     """CasADi/IPOPT on the smoothed J (see the module docstring).
 
     Parameters
@@ -269,20 +290,13 @@ class IpoptSolver:
                 return coarse.headings
         return cand[k]
 
+    @override
     def solve(self, problem: PkProblem) -> SolveResult:
-        """Solve P_k by IPOPT on the smoothed J.
+        """Solve P_k by IPOPT on the smoothed J; the result holds the true J at its headings.
 
-        Parameters
-        ----------
-        problem : PkProblem
-            The problem.
-
-        Returns
-        -------
-        SolveResult
-            True J at the chosen headings; ``info`` has ``iterations``, ``smoothed_objective``,
-            ``smoothing_gap`` (smoothed minus true at the last stage's headings), ``built``
-            (whether this solve built the nlpsol) and ``ipopt_calls``.
+        ``info`` has ``iterations``, ``smoothed_objective``, ``smoothing_gap`` (smoothed minus
+        true at the last stage's headings), ``built`` (whether this solve built the nlpsol) and
+        ``ipopt_calls``.
         """
         started = time.perf_counter()
         missing = unsupported(problem, SUPPORTED)

@@ -29,10 +29,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from typing_extensions import override
 
 from crh_opt.errors import OptionError
 from crh_opt.problem import TWO_PI, PkProblem, wrap_angle
-from crh_opt.solving import SolveResult, make_result
+from crh_opt.solving import Solver, SolveResult, make_result
 from solvers import pointwise
 from solvers.ipopt import IpoptOptions, IpoptSolver
 from solvers.options import require
@@ -118,7 +119,7 @@ class MultistartOptions:
                             max_iter=self.max_iter, keep_best=False)
 
 
-class MultistartSolver:
+class MultistartSolver(Solver):
     """Seeded multistart (see the module docstring).
 
     Parameters
@@ -143,19 +144,12 @@ class MultistartSolver:
         self._sobol = qmc.Sobol
         pointwise.warm_up()
 
+    @override
     def solve(self, problem: PkProblem) -> SolveResult:
-        """Solve P_k by multistart.
+        """Solve P_k by multistart: the best true J found.
 
-        Parameters
-        ----------
-        problem : PkProblem
-            The problem.
-
-        Returns
-        -------
-        SolveResult
-            Best true J found; ``info`` has ``starts``, ``converged``, ``screened`` and
-            ``best_from`` (``screen``, ``local`` or ``polish``).
+        ``info`` has ``starts``, ``converged``, ``screened`` and ``best_from`` (``screen``,
+        ``local`` or ``polish``).
         """
         started = time.perf_counter()
         opts = self.options

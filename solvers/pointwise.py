@@ -1,34 +1,95 @@
-"""J at arbitrary heading vectors, compiled, and a batched derivative-free local search on it.
+"""J at arbitrary heading vectors, compiled, and the batched pattern search on it.
 
 `evaluate` is a scalar numba transcription of `crh_opt.objective` (+ the turn cost of
 `PkProblem.objective_batch`), for local methods that score a few points at a time, where numpy's
 per-call overhead dominates. It follows the same expressions in the same order (projection,
-distances, stable lead/helper order, (2), (8), (5), the ``wait`` strategy and the ``lookahead``
-continuation), and the tests hold it equal to `PkProblem.objective_batch` for every registered
-formulation. A problem with a feature outside `SUPPORTED` (see `solvers.features`) is scored by
-`PkProblem.objective_batch` instead, and the pattern search then runs the same algorithm in
-numpy on it.
+distances, stable lead/helper order, (2) and (5) through `crh_opt.kernels`, the ``wait`` strategy
+and the ``lookahead`` continuation), and the tests hold it equal to `PkProblem.objective_batch`
+for every registered formulation. A problem with a feature outside `SUPPORTED` (see
+`solvers.features`) is scored by `PkProblem.objective_batch` instead.
 
-`pattern_search` runs, for many starts at once inside one compiled call, the search of
-`solvers.grid.pattern_search`: move to the best point of the stencil {-s, 0, +s}^M (first best in
-code order) while it strictly improves, else halve s, until ``halvings`` halvings.
+`pattern_search` is the one pattern search of the solvers (multistart's local method, the
+IPOPT polish, the grid's refinement): from many starts at once, move to the best point of the
+stencil {-s, 0, +s}^M (first best in code order) while it strictly improves, else halve s, until
+``halvings`` halvings. Its bookkeeping is compiled; the stencil points are scored in one batch
+per round by the compiled J, or by `PkProblem.objective_batch`, so both give the same search.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
+from crh_opt.kernels import capture_probability_scalar, reward_scalar
 from crh_opt.problem import PkProblem
 from solvers.features import unsupported
 
 SUPPORTED = frozenset({"turn_weight", "capture_offset", "wait", "lookahead"})
 
 
-def problem_arrays(problem: PkProblem) -> tuple[np.ndarray | float, ...]:
-    """The problem's data in the argument order of the compiled functions.
+class PointArrays(NamedTuple):
+    """A problem's data as the compiled J takes it: one typed tuple (numba: heterogeneous).
+
+    Attributes
+    ----------
+    positions, reach, speeds : numpy.ndarray
+        Vehicle positions (M, 2), reach V_i H_k and speeds (M,).
+    t_end : float
+        t_k + H_k.
+    targets : numpy.ndarray
+        Target points, (N, 2).
+    r_max, deadline, alpha, beta, offset : numpy.ndarray
+        Reward parameters of (2) and capture offsets, (N,) each.
+    d_star, p_max, p_min, decay : numpy.ndarray
+        Capture parameters, (N, M, M).
+    single_p_min : numpy.ndarray
+        Probability of a capture without a helper, (N,).
+    turn_weight : float
+        Weight of the turn cost.
+    headings : numpy.ndarray
+        Current headings (the turn cost's reference), (M,).
+    wait : bool
+        The ``wait`` strategy.
+    lookahead : bool
+        Add the continuation value.
+    times : numpy.ndarray
+        Continuation time grid, (K,) (unused without lookahead).
+    values : numpy.ndarray
+        Continuation values, (N, K).
+    discount : float
+        Continuation discount.
+    """
+
+    positions: np.ndarray
+    reach: np.ndarray
+    speeds: np.ndarray
+    t_end: float
+    targets: np.ndarray
+    r_max: np.ndarray
+    deadline: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    offset: np.ndarray
+    d_star: np.ndarray
+    p_max: np.ndarray
+    p_min: np.ndarray
+    decay: np.ndarray
+    single_p_min: np.ndarray
+    turn_weight: float
+    headings: np.ndarray
+    wait: bool
+    lookahead: bool
+    times: np.ndarray
+    values: np.ndarray
+    discount: float
+
+
+def problem_arrays(problem: PkProblem) -> PointArrays:
+    """The problem's data as the compiled functions take it.
 
     Parameters
     ----------
@@ -37,7 +98,7 @@ def problem_arrays(problem: PkProblem) -> tuple[np.ndarray | float, ...]:
 
     Returns
     -------
-    tuple
+    PointArrays
         Contiguous float64 arrays and scalars.
     """
     tg = problem.targets
@@ -50,7 +111,7 @@ def problem_arrays(problem: PkProblem) -> tuple[np.ndarray | float, ...]:
         times, values, discount, look = np.zeros(2), np.zeros((tg.count, 2)), 0.0, False
     else:
         times, values, discount, look = cont.times, cont.values, float(cont.discount), True
-    return (
+    return PointArrays(
         c(problem.positions), c(problem.reach), c(problem.speeds),
         float(problem.time + problem.horizon), c(tg.positions), c(tg.r_max), c(tg.deadline),
         c(tg.alpha), c(tg.beta), c(tg.capture_offset), c(tg.d_star), c(tg.p_max), c(tg.p_min),
@@ -95,12 +156,12 @@ def evaluate(problem: PkProblem, headings: np.ndarray) -> np.ndarray:
     if not supported(problem):
         return problem.objective_batch(u)
     out = np.empty(u.shape[0])
-    _evaluate_many(u, out, *problem_arrays(problem))
+    _evaluate_many(u, out, problem_arrays(problem))
     return out
 
 
 def pattern_search(
-    problem: PkProblem, starts: np.ndarray, step: float, halvings: int
+    problem: PkProblem, starts: np.ndarray, step: float, halvings: int, compiled: bool = True
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Batched pattern search on the true objective from each row of ``starts``.
 
@@ -109,11 +170,14 @@ def pattern_search(
     problem : PkProblem
         The problem.
     starts : numpy.ndarray
-        Start headings, shape (S, M).
+        Start headings, shape (S, M) (or (M,) for one start).
     step : float
         Initial stencil step (radians).
     halvings : int
         Halvings before each search stops.
+    compiled : bool
+        Score with the compiled J when it models the problem (False, or a problem it does not
+        model: `PkProblem.objective_batch`, which counts its evaluations).
 
     Returns
     -------
@@ -121,56 +185,103 @@ def pattern_search(
         ``(headings (S, M), objective values (S,), evaluations)``.
     """
     u = np.array(np.atleast_2d(starts), dtype=np.float64)
-    if not supported(problem):
-        return _pattern_numpy(problem, u, float(step), int(halvings))
-    values = np.empty(u.shape[0])
-    count = _pattern_many(u, values, float(step), int(halvings), *problem_arrays(problem))
-    return u, values, int(count)
+    score: Callable[[np.ndarray], np.ndarray]
+    if compiled and supported(problem):
+        arrays = problem_arrays(problem)
 
-
-def _pattern_numpy(problem: PkProblem, u: np.ndarray, step: float, halvings: int
-                   ) -> tuple[np.ndarray, np.ndarray, int]:
-    """`_pattern_many`'s algorithm on `evaluate` (for problems the compiled J does not model)."""
+        def score(x: np.ndarray) -> np.ndarray:
+            out = np.empty(x.shape[0])
+            _evaluate_many(x, out, arrays)
+            return out
+    else:
+        score = problem.objective_batch
     s, m = u.shape
     codes = np.arange(3**m)
     offsets = (codes[:, None] // 3 ** np.arange(m)[None, :]) % 3 - 1.0  # (3^m, m), code order
-    offsets = offsets[np.any(offsets != 0.0, axis=1)]
-    fx = evaluate(problem, u)
+    offsets = np.ascontiguousarray(offsets[np.any(offsets != 0.0, axis=1)])
+    values = np.asarray(score(u), dtype=np.float64)
     count = s
-    steps = np.full(s, step)
-    done = np.zeros(s, dtype=int)
-    moves = np.zeros(s, dtype=int)
-    active = (done < halvings) & (moves < 50 * halvings)
-    while active.any():
-        idx = np.flatnonzero(active)
-        trial = u[idx, None, :] + steps[idx, None, None] * offsets[None, :, :]
-        values = evaluate(problem, trial.reshape(-1, m)).reshape(idx.size, -1)
-        count += values.size
-        k = np.argmax(values, axis=1)  # first best, like the compiled loop's strict '>'
-        best = values[np.arange(idx.size), k]
-        better = best > fx[idx] + 1e-12 * np.maximum(1.0, np.abs(fx[idx]))
-        mv = idx[better]
-        u[mv] = trial[better, k[better]]
-        fx[mv] = best[better]
-        moves[mv] += 1
-        stay = idx[~better]
-        steps[stay] *= 0.5
-        done[stay] += 1
-        active = (done < halvings) & (moves < 50 * halvings)
-    return u, fx, int(count)
+    steps = np.full(s, float(step))
+    done = np.zeros(s, dtype=np.int64)
+    moves = np.zeros(s, dtype=np.int64)
+    live = np.arange(s if halvings > 0 else 0, dtype=np.int64)
+    while live.size:
+        trial = _stencil(u, steps, live, offsets)
+        scores = np.ascontiguousarray(score(trial), dtype=np.float64)
+        count += scores.size
+        live = _accept(u, values, steps, done, moves, live, trial, scores, int(halvings))
+    return u, values, int(count)
 
 
 @nb.njit(cache=True)
-def _reward(tau, r_max, deadline, alpha, beta):  # pragma: no cover - compiled
-    if tau <= deadline:
-        return r_max * (1.0 - alpha * tau / deadline)
-    return r_max * (1.0 - alpha) * math.exp(-beta * max(tau - deadline, 0.0))
+def _stencil(u, steps, live, offsets):  # pragma: no cover - compiled
+    """The stencil points of every live start, start after start, each in code order."""
+    k, m = offsets.shape
+    out = np.empty((live.shape[0] * k, m))
+    for a in range(live.shape[0]):
+        q = live[a]
+        for c in range(k):
+            for i in range(m):
+                out[a * k + c, i] = u[q, i] + steps[q] * offsets[c, i]
+    return out
 
 
 @nb.njit(cache=True)
-def _j(u, pos, reach, speeds, t_end, y, r_max, deadline, alpha, beta, offset, d_star, p_max,
-       p_min, decay, single, weight, h0, wait, look, times, values,
-       discount):  # pragma: no cover - compiled
+def _accept(u, values, steps, done, moves, live, trial, scores,
+            halvings):  # pragma: no cover - compiled
+    """Move each live start to the stencil point that beats its running best, or halve its step.
+
+    Returns the starts still live.
+    """
+    k = trial.shape[0] // max(live.shape[0], 1)
+    kept = 0
+    for a in range(live.shape[0]):
+        q = live[a]
+        best = values[q]
+        pick = -1
+        for c in range(k):
+            v = scores[a * k + c]
+            if v > best + 1e-12 * max(1.0, abs(best)):
+                best = v
+                pick = c
+        if pick >= 0:
+            u[q] = trial[a * k + pick]
+            values[q] = best
+            moves[q] += 1
+        else:
+            steps[q] *= 0.5
+            done[q] += 1
+        # Moves strictly improve J; the cap only guards against endless creeping.
+        if done[q] < halvings and moves[q] < 50 * halvings:
+            live[kept] = q
+            kept += 1
+    return live[:kept]
+
+
+@nb.njit(cache=True)
+def _j(u, arrays):  # pragma: no cover - compiled
+    pos = arrays.positions
+    reach = arrays.reach
+    speeds = arrays.speeds
+    t_end = arrays.t_end
+    y = arrays.targets
+    r_max = arrays.r_max
+    deadline = arrays.deadline
+    alpha = arrays.alpha
+    beta = arrays.beta
+    offset = arrays.offset
+    d_star = arrays.d_star
+    p_max = arrays.p_max
+    p_min = arrays.p_min
+    decay = arrays.decay
+    single = arrays.single_p_min
+    weight = arrays.turn_weight
+    h0 = arrays.headings
+    wait = arrays.wait
+    look = arrays.lookahead
+    times = arrays.times
+    values = arrays.values
+    discount = arrays.discount
     m = pos.shape[0]
     n = y.shape[0]
     wx = np.empty(m)
@@ -200,20 +311,17 @@ def _j(u, pos, reach, speeds, t_end, y, r_max, deadline, alpha, beta, offset, d_
                 b = i
         lt = max(dist[a] - offset[j], 0.0) / speeds[a]
         tau = t_end + lt
-        r = _reward(tau, r_max[j], deadline[j], alpha[j], beta[j])
+        r = reward_scalar(tau, r_max[j], deadline[j], alpha[j], beta[j])
         hd = 0.0
         if m >= 2:
             hd = max(dist[b] - speeds[b] * lt, 0.0)
-            if hd < d_star[j, a, b]:
-                p = p_max[j, a, b]
-            else:
-                p = p_min[j, a, b] + (p_max[j, a, b] - p_min[j, a, b]) * math.exp(
-                    -decay[j, a, b] * max(hd - d_star[j, a, b], 0.0))
+            p = capture_probability_scalar(hd, d_star[j, a, b], p_max[j, a, b], p_min[j, a, b],
+                                           decay[j, a, b])
             if wait:
                 # The lead may wait at the target until the helper is within d*.
                 wt = max(max(dist[b] - d_star[j, a, b], 0.0) / speeds[b], lt)
                 tau_w = t_end + wt
-                r_w = _reward(tau_w, r_max[j], deadline[j], alpha[j], beta[j])
+                r_w = reward_scalar(tau_w, r_max[j], deadline[j], alpha[j], beta[j])
                 if r_w * p_max[j, a, b] > r * p:
                     tau = tau_w
                     hd = min(d_star[j, a, b], hd)
@@ -242,74 +350,23 @@ def _j(u, pos, reach, speeds, t_end, y, r_max, deadline, alpha, beta, offset, d_
 
 
 @nb.njit(cache=True)
-def _evaluate_many(u, out, pos, reach, speeds, t_end, y, r_max, deadline, alpha, beta, offset,
-                   d_star, p_max, p_min, decay, single, weight, h0, wait, look, times, cvalues,
-                   discount):  # pragma: no cover - compiled
+def _evaluate_many(u, out, arrays):  # pragma: no cover - compiled
     for k in range(u.shape[0]):
-        out[k] = _j(u[k], pos, reach, speeds, t_end, y, r_max, deadline, alpha, beta, offset,
-                    d_star, p_max, p_min, decay, single, weight, h0, wait, look, times, cvalues,
-                    discount)
-
-
-@nb.njit(cache=True)
-def _pattern_many(u, values, step0, halvings, pos, reach, speeds, t_end, y, r_max, deadline,
-                  alpha, beta, offset, d_star, p_max, p_min, decay, single, weight, h0, wait,
-                  look, times, cvalues, discount):  # pragma: no cover - compiled
-    m = u.shape[1]
-    size = 3**m
-    trial = np.empty(m)
-    best_trial = np.empty(m)
-    count = 0
-    for s in range(u.shape[0]):
-        x = u[s]
-        fx = _j(x, pos, reach, speeds, t_end, y, r_max, deadline, alpha, beta, offset, d_star,
-                p_max, p_min, decay, single, weight, h0, wait, look, times, cvalues, discount)
-        count += 1
-        step = step0
-        done = 0
-        moves = 0
-        # Moves strictly improve J; the cap only guards against endless creeping.
-        while done < halvings and moves < 50 * halvings:
-            best = fx
-            found = False
-            for code in range(size):
-                c = code
-                centre = True
-                for i in range(m):
-                    off = c % 3 - 1
-                    c //= 3
-                    trial[i] = x[i] + step * off
-                    if off != 0:
-                        centre = False
-                if centre:
-                    continue
-                v = _j(trial, pos, reach, speeds, t_end, y, r_max, deadline, alpha, beta,
-                       offset, d_star, p_max, p_min, decay, single, weight, h0, wait, look,
-                       times, cvalues, discount)
-                count += 1
-                if v > best + 1e-12 * max(1.0, abs(best)):
-                    best = v
-                    found = True
-                    for i in range(m):
-                        best_trial[i] = trial[i]
-            if found:
-                for i in range(m):
-                    x[i] = best_trial[i]
-                fx = best
-                moves += 1
-            else:
-                step *= 0.5
-                done += 1
-        values[s] = fx
-    return count
+        out[k] = _j(u[k], arrays)
 
 
 def warm_up() -> None:
     """Load (or compile) the evaluator and the pattern search now (see `factored.warm_up`)."""
     m, n = 2, 1
-    args = (np.zeros((m, 2)), np.ones(m), np.ones(m), 1.0, np.ones((n, 2)), np.ones(n),
-            np.ones(n), np.full(n, 0.5), np.ones(n), np.zeros(n), np.ones((n, m, m)),
-            np.ones((n, m, m)), np.zeros((n, m, m)), np.ones((n, m, m)), np.zeros(n), 0.0,
-            np.zeros(m), False, False, np.array([0.0, 1.0]), np.zeros((n, 2)), 0.0)
-    _evaluate_many(np.zeros((1, m)), np.empty(1), *args)
-    _pattern_many(np.zeros((1, m)), np.empty(1), 0.1, 1, *args)
+    arrays = PointArrays(
+        np.zeros((m, 2)), np.ones(m), np.ones(m), 1.0, np.ones((n, 2)), np.ones(n), np.ones(n),
+        np.full(n, 0.5), np.ones(n), np.zeros(n), np.ones((n, m, m)), np.ones((n, m, m)),
+        np.zeros((n, m, m)), np.ones((n, m, m)), np.zeros(n), 0.0, np.zeros(m), False, False,
+        np.array([0.0, 1.0]), np.zeros((n, 2)), 0.0)
+    u = np.zeros((1, m))
+    values = np.empty(1)
+    _evaluate_many(u, values, arrays)
+    live = np.zeros(1, dtype=np.int64)
+    trial = _stencil(u, np.full(1, 0.1), live, np.ones((1, m)))
+    _accept(u, values, np.full(1, 0.1), np.zeros(1, dtype=np.int64),
+            np.zeros(1, dtype=np.int64), live, trial, np.zeros(1), 1)

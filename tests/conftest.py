@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import copy
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 from crh_opt.scenario import Scenario, parse
+
+os.environ.setdefault("MPLBACKEND", "Agg")  # plots are written in-process, headless
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
@@ -81,3 +86,44 @@ def vehicle(vid: str, x: float, y: float, **kw: Any) -> dict[str, Any]:
 def shipped() -> list[Path]:
     """Every shipped scenario file."""
     return sorted(SCENARIOS.glob("*.json"))
+
+
+@dataclass(frozen=True)
+class CliRun:
+    """Outcome of one in-process ``crh-opt`` call (the fields of a finished subprocess)."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def cli(capsys: pytest.CaptureFixture[str]) -> Callable[..., CliRun]:
+    """``cli(*args)`` runs ``crh_opt.cli.main(args)`` in this process and captures its output.
+
+    A subprocess per call adds only interpreter start-up and numba cache loading; the few tests
+    of the installed ``crh-opt`` command itself (exit status, no traceback) use a real one. An
+    exception escaping ``main`` fails the test with its traceback, which is stricter than a
+    subprocess test's "no Traceback on stderr".
+    """
+    from crh_opt.cli import main
+
+    def run(*args: str) -> CliRun:
+        capsys.readouterr()
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse: usage errors and --help
+            code = exc.code if isinstance(exc.code, int) else int(exc.code is not None)
+        out, err = capsys.readouterr()
+        return CliRun(code, out, err)
+
+    return run
+
+
+def assert_clean_error(run: CliRun, *words: str) -> None:
+    """Exit 2, one line on stderr naming the problem (every one of ``words``), no traceback."""
+    assert run.returncode == 2, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in run.stderr, run.stderr
+    for w in words:
+        assert w in lines[0], lines[0]

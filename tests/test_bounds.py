@@ -16,12 +16,13 @@ import numpy as np
 import pytest
 from conftest import make_scenario, target, vehicle
 
-from bounds import BOUNDS, compute_all, compute_bound
 from bounds import kernels as K
 from bounds.exhaustive import sequence_count
 from bounds.model import step_model
 from bounds.result import FORMAT
+from crh_opt.bounding import compute_all, compute_bound
 from crh_opt.errors import OptionError, ScenarioError
+from crh_opt.plugins import BOUNDS
 from crh_opt.scenario import Scenario, parse
 
 TOL = 1e-9
@@ -180,6 +181,7 @@ def test_exhaustive_from_a_mid_mission_state() -> None:
         assert compute_bound(model, "assignment", FAST).bound >= best - TOL * (1 + best)
 
 
+@pytest.mark.slow
 def test_pruned_equals_plain_enumeration() -> None:
     """Branch and bound never changes either result: 160 instances with N <= 6 (M = 2, 3)
     against the kernel's plain enumeration (``prune=False``), which scores every sequence."""
@@ -252,6 +254,7 @@ def test_known_answer_two_targets() -> None:
 # -- validity of the relaxations and the time bound ------------------------------------------
 
 
+@pytest.mark.slow
 def test_relaxations_bound_the_exhaustive_optimum() -> None:
     """On 300 seeded instances (N <= 8, M = 2..4, rich capture parameters): assignment and lp
     are >= the exhaustive optimum, lp <= assignment (it only adds rows), the time lower bound
@@ -302,6 +305,7 @@ def test_lp_is_tighter_when_two_valuable_targets_need_one_vehicle() -> None:
     assert lp.bound < asg.bound - 1.0
 
 
+@pytest.mark.slow
 def test_node_bounds_hold_from_mid_sequence_states() -> None:
     """The kernels' node bounds, evaluated at states reached after a random prefix (helpers
     stopped part-way), bound every completion: reward ceiling >= best completion value, time
@@ -310,8 +314,8 @@ def test_node_bounds_hold_from_mid_sequence_states() -> None:
     for sc in instances(42, 120, (3, 4, 5, 6)) + instances(43, 40, (3, 4, 5), (3,)):
         model = step_model(sc)
         arr = model.kernel_arrays()
-        _vpos, speeds, _t0, tpos, r, dl, al, be, dstar, pmax, pmin, pairs = arr
-        n, m = model.num_targets, model.num_vehicles
+        pairs = arr.pairs
+        n = model.num_targets
         k = int(rng.integers(0, n - 1))
         order = rng.permutation(n)
         prefix = [(int(j), *map(int, pairs[rng.integers(len(pairs))])) for j in order[:k]]
@@ -323,24 +327,17 @@ def test_node_bounds_hold_from_mid_sequence_states() -> None:
         done = np.zeros(n, dtype=bool)
         done[[j for j, _, _ in prefix]] = True
         rest = np.flatnonzero(~done)
-        sub = (tpos[rest], r[rest], dl[rest], al[rest], be[rest], dstar[rest], pmax[rest],
-               pmin[rest], pairs)
+        sub = arr.restricted(pos, t, rest)
         # Plain enumeration of every completion from the state (checked against brute force in
         # test_exhaustive_matches_brute_force).
         none = np.zeros((rest.size, 2), np.int64)
-        best = K.search(pos, speeds, t, *sub, 0, False, 0, -np.inf, none, np.inf, 256)[0]
-        fastest = -K.search(pos, speeds, t, *sub, 1, False, 0, -np.inf, none, np.inf, 256)[0]
-        dtt = K.target_distances(tpos)
-        w = K.pair_speed(speeds)
-        npairs = len(pairs)
-        scratch = (np.zeros((12, n + 1 + 2 * npairs + m)), np.zeros((4, n + 1), np.int64),
-                   np.zeros((n, n)), np.zeros(n + 1, np.bool_))
+        best = K.search(sub, 0, False, 0, -np.inf, none, np.inf, 256)[0]
+        fastest = -K.search(sub, 1, False, 0, -np.inf, none, np.inf, 256)[0]
+        scratch = K.make_scratch(arr)
         for use in (0, 2):
-            ub = K.remaining_bound(pos, t, done, tpos, speeds, r, dl, al, be, dstar, pmax, pmin,
-                                   pairs, dtt, w, use, *scratch)
+            ub = K.remaining_bound(pos, t, done, arr, use, scratch)
             assert ub >= best - TOL * (1 + best)
-        lb = K.remaining_time(pos, t, done, tpos, speeds, dtt, w, scratch[0], scratch[1],
-                              scratch[3])
+        lb = K.remaining_time(pos, t, done, arr, scratch)
         assert lb <= fastest + TOL
 
 

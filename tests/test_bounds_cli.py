@@ -1,21 +1,17 @@
-"""``crh-opt bound``, run as a user would (a subprocess per call)."""
+"""``crh-opt bound``, called in-process (the `cli` fixture of conftest)."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
-from conftest import SCENARIOS, make_doc, target, vehicle
+from conftest import SCENARIOS, CliRun, assert_clean_error, make_doc, target, vehicle
 
 FIG4 = str(SCENARIOS / "paper_fig4.json")
-
-
-def cli(*args: str) -> subprocess.CompletedProcess[str]:
-    """Run ``python -m crh_opt ARGS`` and capture its output."""
-    return subprocess.run([sys.executable, "-m", "crh_opt", *args], capture_output=True,
-                          text=True, timeout=300, check=False)
+Cli = Callable[..., CliRun]
 
 
 def write(tmp_path: Path, doc: dict[str, object], name: str = "s.json") -> str:
@@ -25,16 +21,7 @@ def write(tmp_path: Path, doc: dict[str, object], name: str = "s.json") -> str:
     return str(path)
 
 
-def assert_clean_error(proc: subprocess.CompletedProcess[str], *words: str) -> None:
-    """Exit 2, one line on stderr naming the problem, no traceback."""
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
-    for w in words:
-        assert w in lines[0], lines[0]
-
-
-def test_bound_exhaustive_json() -> None:
+def test_bound_exhaustive_json(cli: Cli) -> None:
     """--method exhaustive --json prints one crh-bound/1 document (nothing else on stdout:
     solver banners would break it) with the best sequence and both completion times."""
     proc = cli("bound", FIG4, "--method", "exhaustive", "--json")
@@ -49,7 +36,7 @@ def test_bound_exhaustive_json() -> None:
         "completion_time_of_best"]
 
 
-def test_bound_all_json() -> None:
+def test_bound_all_json(cli: Cli) -> None:
     """--method all runs every method on one model and reports the tightest valid bound."""
     proc = cli("bound", FIG4, "--json", "--no-timing")
     assert proc.returncode == 0, proc.stderr
@@ -62,7 +49,7 @@ def test_bound_all_json() -> None:
     assert doc["elapsed_s"] is None and all(r["elapsed_s"] is None for r in doc["results"])
 
 
-def test_bound_text_and_too_large(tmp_path: Path) -> None:
+def test_bound_text_and_too_large(cli: Cli, tmp_path: Path) -> None:
     """Text output names the method and status; too many targets for exhaustive search is a
     status (exit 0), not a hang."""
     targets = [target(f"t{k}", float(k % 7) * 3, float(k // 7) * 3) for k in range(20)]
@@ -74,7 +61,7 @@ def test_bound_text_and_too_large(tmp_path: Path) -> None:
     assert proc.returncode == 0 and proc.stdout.startswith("assignment: bound ")
 
 
-def test_bound_bad_input_is_one_line(tmp_path: Path) -> None:
+def test_bound_bad_input_is_one_line(cli: Cli, tmp_path: Path) -> None:
     """Bad method, bad time limit and a one-vehicle scenario: exit 2, one clear line."""
     assert_clean_error(cli("bound", FIG4, "--method", "bogus"), "--method", "bogus")
     assert_clean_error(cli("bound", FIG4, "--time-limit", "-1"), "--time-limit")
@@ -88,7 +75,7 @@ def test_bound_command_imports_nothing_heavy() -> None:
     ``crh-opt --help`` stays fast."""
     code = (
         "import argparse, sys\n"
-        "import bounds.command as c\n"
+        "import crh_opt.commands.bound as c\n"
         "c.configure(argparse.ArgumentParser())\n"
         "print([m for m in ('ortools', 'cvxpy', 'networkx', 'numba') if m in sys.modules])\n"
     )

@@ -1,43 +1,26 @@
-"""The ``crh-opt`` command line, run as a user would (a subprocess per call)."""
+"""The ``crh-opt`` command line: in-process calls of `crh_opt.cli.main` (the `cli` fixture),
+and a few runs of the installed ``crh-opt`` command as a user would."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS, make_doc
+from conftest import SCENARIOS, CliRun, assert_clean_error, make_doc
 
 from crh_opt import expected_reward, load_scenario
 
 FIG3 = str(SCENARIOS / "paper_fig3.json")
+Cli = Callable[..., CliRun]
+CRH_OPT = str(Path(sys.executable).with_name("crh-opt"))  # the installed console script
 
 
-def cli(*args: str) -> subprocess.CompletedProcess[str]:
-    """Run ``python -m crh_opt ARGS`` and capture its output."""
-    return subprocess.run(
-        [sys.executable, "-m", "crh_opt", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-
-
-def assert_clean_error(proc: subprocess.CompletedProcess[str], *words: str) -> None:
-    """Exit 2, one line on stderr naming the problem, no traceback."""
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert "Traceback" not in proc.stderr
-    for w in words:
-        assert w in lines[0], lines[0]
-
-
-def test_simulate_json_contract(tmp_path: Path) -> None:
+def test_simulate_json_contract(cli: Cli, tmp_path: Path) -> None:
     """simulate --json --out writes crh-result/1 with the documented fields."""
     out = tmp_path / "run.json"
     proc = cli("simulate", FIG3, "--json", "--out", str(out), "--sample", "--seed", "4")
@@ -65,19 +48,20 @@ def test_simulate_json_contract(tmp_path: Path) -> None:
     assert len(traj["times"]) == len(traj["positions"]) and traj["vehicles"] == ["v1", "v2"]
 
 
-def test_same_seed_byte_identical_json(tmp_path: Path) -> None:
-    """Two runs with the same seed give byte-identical JSON once wall-clock fields are left out."""
+def test_same_seed_byte_identical_json(cli: Cli, tmp_path: Path) -> None:
+    """Two runs with the same seed give byte-identical JSON once wall-clock fields are left out:
+    one in a fresh process (another hash seed, cold caches), one in this process."""
     a, b = tmp_path / "a.json", tmp_path / "b.json"
-    for path in (a, b):
-        proc = cli(
-            "simulate", FIG3, "--json", "--no-timing", "--sample", "--seed", "9", "--out", str(path)
-        )
-        assert proc.returncode == 0, proc.stderr
+    args = ("simulate", FIG3, "--json", "--no-timing", "--sample", "--seed", "9", "--out")
+    proc = _installed(*args, str(a))
+    assert proc.returncode == 0, proc.stderr
+    run = cli(*args, str(b))
+    assert run.returncode == 0, run.stderr
     assert a.read_bytes() == b.read_bytes()
     assert "elapsed_s" not in a.read_text()
 
 
-def test_plot_png_and_svg(tmp_path: Path) -> None:
+def test_plot_png_and_svg(cli: Cli, tmp_path: Path) -> None:
     """--plot writes a PNG or an SVG, headless."""
     for name in ("fig.png", "fig.svg"):
         proc = cli("simulate", FIG3, "--plot", str(tmp_path / name))
@@ -87,7 +71,7 @@ def test_plot_png_and_svg(tmp_path: Path) -> None:
     assert b"<svg" in (tmp_path / "fig.svg").read_bytes()[:2000]
 
 
-def test_plan_and_evaluate_agree() -> None:
+def test_plan_and_evaluate_agree(cli: Cli) -> None:
     """plan's objective equals evaluate's J at the projected positions."""
     proc = cli("plan", FIG3, "--json")
     assert proc.returncode == 0, proc.stderr
@@ -113,7 +97,7 @@ def test_plan_and_evaluate_agree() -> None:
     assert j == pytest.approx(expected_reward(sc, doc["horizon"], x), rel=1e-12)
 
 
-def test_validate(tmp_path: Path) -> None:
+def test_validate(cli: Cli, tmp_path: Path) -> None:
     """validate says ok for a good file and names the field for a bad one."""
     ok = cli("validate", FIG3)
     assert ok.returncode == 0 and "ok" in ok.stdout
@@ -124,7 +108,7 @@ def test_validate(tmp_path: Path) -> None:
     assert_clean_error(cli("validate", str(bad)), "bad.json", "targets[0].alpha", "<= 1")
 
 
-def test_misuse_gets_one_line_errors(tmp_path: Path) -> None:
+def test_misuse_gets_one_line_errors(cli: Cli, tmp_path: Path) -> None:
     """Unknown solver, bad --solver-opt, unreadable file, unwritable output: exit 2, one line."""
     assert_clean_error(cli("simulate", FIG3, "--solver", "nope"), "invalid choice")
     assert_clean_error(cli("simulate", FIG3, "--solver-opt", "resolution=abc"), "resolution")
@@ -140,10 +124,44 @@ def test_misuse_gets_one_line_errors(tmp_path: Path) -> None:
     assert_clean_error(cli("frobnicate"), "invalid choice")
 
 
-def test_failed_run_keeps_existing_output(tmp_path: Path) -> None:
+def test_failed_run_keeps_existing_output(cli: Cli, tmp_path: Path) -> None:
     """A run that fails on bad input leaves an existing output file as it was."""
     out = tmp_path / "run.json"
     out.write_text("previous result\n")
     proc = cli("simulate", FIG3, "--out", str(out), "--solver-opt", "resolution=1")
     assert proc.returncode == 2
     assert out.read_text() == "previous result\n"
+
+
+def _installed(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([CRH_OPT, *args], capture_output=True, text=True, timeout=300,
+                          check=False)
+
+
+def test_installed_command_runs_and_exits_0(tmp_path: Path) -> None:
+    """The installed ``crh-opt`` script runs a mission and exits 0 (what a subprocess adds:
+    the entry point, ``raise SystemExit(main())`` and a fresh interpreter)."""
+    out = tmp_path / "run.json"
+    proc = _installed("simulate", FIG3, "--json", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(out.read_text())["format"] == "crh-result/1"
+    assert _installed("--help").returncode == 0
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (("simulate", FIG3, "--solver-opt", "bogus=1"), ("unknown option",)),
+        (("simulate", "/nonexistent/missing.json"), ("cannot read file",)),
+        (("frobnicate",), ("invalid choice",)),
+    ],
+)
+def test_installed_command_errors_exit_2_without_traceback(
+    args: tuple[str, ...], words: tuple[str, ...]
+) -> None:
+    """Bad input to the installed command: exit status 2, one stderr line, no traceback."""
+    proc = _installed(*args)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert all(w in lines[0] for w in words), lines[0]

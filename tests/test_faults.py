@@ -12,8 +12,7 @@ from crh_opt import load_scenario, simulate
 from crh_opt.controller import CRHController
 from crh_opt.problem import PkProblem
 from crh_opt.simulator import run_mission
-from crh_opt.solving import SolveResult
-from solvers import make_solver
+from crh_opt.solving import SolveResult, make_solver
 
 FIG3 = SCENARIOS / "paper_fig3.json"
 

@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 from conftest import make_scenario, target, vehicle
 
-from crh_opt.api import initial_state
+from crh_opt import expected_reward
+from crh_opt.api import initial_state, simulate
 from crh_opt.continuation import continuation, pair_p_max
 from crh_opt.errors import OptionError
-from crh_opt.formulations import FORMULATIONS, Formulation
+from crh_opt.formulations import Formulation
+from crh_opt.plugins import FORMULATIONS
 from crh_opt.problem import build_problem
 from crh_opt.reward import reward
 
@@ -22,13 +24,23 @@ def _problem(sc, name):  # type: ignore[no-untyped-def]
     return problem
 
 
-def test_paper_is_registered_and_default() -> None:
-    """`paper` exists, is the scenario default and uses the paper's rules."""
-    paper = FORMULATIONS["paper"]
-    assert (paper.capture_timing, paper.turn_weight, paper.lookahead, paper.strategy) == (
-        "center", 0.0, False, "straight")
-    assert make_scenario().controller.formulation == "paper"
-    assert "recommended" in FORMULATIONS
+def test_paper_is_the_default_and_poses_the_papers_j() -> None:
+    """A scenario naming no formulation is flown under `paper`, whose P_k objective is J (7)-(9)
+    itself (`expected_reward`: capture timed at the target point, no turn cost, a sum over the
+    targets) at the projected positions; another formulation flies differently."""
+    sc = make_scenario(vehicles=[vehicle("v1", 0, 0, heading=1.0),
+                                 vehicle("v2", 0, 4, heading=-2.0)],
+                       targets=[target("a", 10, 0), target("b", 3, 9)])
+    problem = _problem(sc, sc.controller.formulation)
+    for u in np.random.default_rng(4).uniform(-np.pi, np.pi, size=(20, 2)):
+        assert problem.objective(u) == pytest.approx(
+            expected_reward(sc, problem.horizon, problem.project(u)), rel=1e-13)
+    default, paper = simulate(sc), simulate(sc, formulation="paper")
+    assert default.formulation == "paper"
+    flown = [(c.target, c.time) for c in default.captures]
+    assert flown == [(c.target, c.time) for c in paper.captures]
+    other = simulate(sc, formulation="consistent")
+    assert flown != [(c.target, c.time) for c in other.captures]
 
 
 def test_lookahead_with_one_target_is_consistent_j() -> None:

@@ -10,7 +10,8 @@ from conftest import make_scenario, target, vehicle
 
 from crh_opt import expected_reward, expected_reward_terms
 from crh_opt.api import initial_state
-from crh_opt.formulations import FORMULATIONS, Formulation
+from crh_opt.formulations import Formulation
+from crh_opt.plugins import FORMULATIONS
 from crh_opt.problem import build_problem, planning_horizon
 from crh_opt.reward import reward
 

@@ -147,11 +147,37 @@ def test_sampling_draws_success_and_realised_reward() -> None:
     assert simulate(sc).realized_reward is None
 
 
-def test_steps_bounded_by_documented_bound() -> None:
-    """Step count stays within 2N + M + T / min_step + 1 (it is far below in practice)."""
-    sc = make_scenario(targets=[target(f"t{k}", 4 * k, 7 - k) for k in range(4)])
+FOUR_TARGETS = [target(f"t{k}", 4 * k, 7 - k) for k in range(4)]
+
+
+@pytest.mark.parametrize("min_step", [0.5, 2.0])
+def test_min_step_floors_every_step_not_ended_by_an_event(min_step: float) -> None:
+    """Every step ends at an event or lasts at least the formulation's ``min_step``, so a
+    mission has at most 2N + M + T / min_step + 1 steps. ``min_step`` is set far above its
+    default (1e-6, whose bound of ~1e8 steps no test can reach) so that the floor binds."""
+    sc = make_scenario(targets=FOUR_TARGETS)
+    res = simulate(sc, formulation=f"paper:min_step={min_step}")
+    assert res.all_visited
+    tol = 1e-9 * min_step
+    cut_short = [(s.index, s.applied) for s, nxt in zip(res.steps, res.steps[1:], strict=False)
+                 if nxt.trigger == "action_horizon" and s.applied < min_step - tol]
+    assert not cut_short, cut_short
+    assert any(abs(s.applied - min_step) <= tol for s in res.steps), "the floor never bound"
+    assert len(res.steps) <= 2 * 4 + 2 + sc.mission_time / min_step + 1
+
+
+def test_max_steps_caps_the_mission() -> None:
+    """``max_steps`` stops a mission after that many steps, with its own end reason."""
+    sc = make_scenario(targets=FOUR_TARGETS)
+    assert len(simulate(sc).steps) > 5
+    res = simulate(sc, max_steps=5)
+    assert len(res.steps) == 5 and res.end_reason == "step_limit" and not res.all_visited
+
+
+def test_short_steps_end_at_events_under_the_paper_rules() -> None:
+    """Under (11) and (13) a step is short only because an event ended it."""
+    sc = make_scenario(targets=FOUR_TARGETS)
     res = simulate(sc)
-    assert len(res.steps) <= 2 * 4 + 2 + sc.mission_time / 1e-6 + 1
     assert res.all_visited
     # Paper rules: a step shorter than min(r / 2, s / V) = 0.1 only ever ends at an event.
     for step, nxt in zip(res.steps, res.steps[1:], strict=False):

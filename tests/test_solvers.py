@@ -14,11 +14,13 @@ from conftest import SCENARIOS, make_doc, target, vehicle
 from crh_opt.api import simulate
 from crh_opt.cli import main as cli_main
 from crh_opt.errors import OptionError
-from crh_opt.formulations import FORMULATIONS, get_formulation
+from crh_opt.formulations import get_formulation
+from crh_opt.plugins import FORMULATIONS, SOLVERS
 from crh_opt.problem import PkProblem, build_problem
 from crh_opt.scenario import Scenario, parse
+from crh_opt.solving import make_solver
 from crh_opt.state import MissionState
-from solvers import SOLVERS, make_solver, pointwise
+from solvers import pointwise
 from solvers.factored import factor_terms, product_best
 from solvers.ipopt import IpoptSolver, _compiled
 from solvers.smooth import build_model, length_scale
@@ -139,12 +141,12 @@ def test_kernels_decline_what_they_do_not_model() -> None:
 
 
 def test_numpy_pattern_search_matches_the_compiled_one() -> None:
-    """The numpy fallback of the pattern search (for objectives the compiled J does not model)
-    runs the same algorithm: same end points and values as the compiled search."""
+    """The pattern search scored by objective_batch (for objectives the compiled J does not
+    model) runs the same algorithm: same end points and values as with the compiled J."""
     problem = posed(14, 3, "consistent")
     starts = np.random.default_rng(3).uniform(-np.pi, np.pi, (5, 3))
     u1, v1, c1 = pointwise.pattern_search(problem, starts, 0.3, 6)
-    u2, v2, c2 = pointwise._pattern_numpy(problem, starts.copy(), 0.3, 6)
+    u2, v2, c2 = pointwise.pattern_search(problem, starts.copy(), 0.3, 6, compiled=False)
     np.testing.assert_allclose(u1, u2, atol=1e-12)
     np.testing.assert_allclose(v1, v2, rtol=1e-12)
     np.testing.assert_allclose(v1, problem.objective_batch(u1), rtol=1e-12)
@@ -169,15 +171,22 @@ def test_kernel_ties_go_to_the_first_cell() -> None:
 
 @pytest.mark.parametrize("name", sorted(SOLVERS))
 @pytest.mark.parametrize("form", ["paper", "consistent", "turn-cost"])
-def test_reported_objective_is_j_at_the_headings(name: str, form: str) -> None:
-    """Every solver's objective is the true objective at the headings it returns."""
+def test_every_solver_reaches_the_optimum(name: str, form: str) -> None:
+    """Every solver's J is within 2 % of a fine, refined grid's (the default grid's 5-degree
+    cells cost up to ~1 %) and above the plain starts (current headings, toward the targets),
+    which lie 5-15 % below the optimum here; its result is well-formed. (That ``objective`` is
+    J at ``headings`` holds by construction: `make_result` scores them.)"""
     for m in (1, 2):
         problem = posed(11, m, form, n=4)
+        fine = make_solver("grid", {"resolution": 360 if m == 1 else 120, "refine": 12})
+        best = fine.solve(problem).objective
         res = make_solver(name, rng=np.random.default_rng(0)).solve(problem)
         assert res.ok, res.status
         assert res.solver == name and res.evaluations > 0 and res.elapsed_s > 0
         assert np.all((res.headings >= -np.pi) & (res.headings < np.pi))
-        assert res.objective == pytest.approx(problem.objective(res.headings), rel=1e-12)
+        assert res.objective >= best - 0.02 * abs(best), (m, res.objective, best)
+        starts = problem.objective_batch(np.stack((problem.headings, problem.toward_targets())))
+        assert res.objective > starts.max(), (m, res.objective, starts)
         json.dumps(res.info)  # solver info is JSON-serialisable
 
 
@@ -283,12 +292,24 @@ def test_smoothed_j_tends_to_true_j(form: str) -> None:
 
 
 def test_grid_strategies_and_refinement() -> None:
-    """Pairwise ascent (large M) never ends below its starts; refinement never lowers J."""
+    """Pairwise ascent (large M) ends where no pair of vehicles can improve J on the grid,
+    no lower than its starts snapped to the grid; the full product is at least as good;
+    refinement never lowers J."""
     problem = posed(13, 3, "consistent")
     ascent = make_solver("grid", {"max_product": 10}).solve(problem)
     assert ascent.info["strategy"] == "pair-coordinate-ascent"
-    starts = problem.objective_batch(np.stack((problem.headings, problem.toward_targets())))
-    assert ascent.objective >= starts.max() - 1.0  # snapped to the grid, then improved
+    assert ascent.info["sweeps"] < 50  # converged, not stopped by the sweep limit
+    res = ascent.info["resolution"]
+    grid = -np.pi + 2 * np.pi * np.arange(res) / res
+    snapped = [grid[np.rint((np.asarray(u) + np.pi) / (2 * np.pi / res)).astype(int) % res]
+               for u in (problem.headings, problem.toward_targets())]
+    tol = 1e-9 * abs(ascent.objective)
+    assert ascent.objective >= problem.objective_batch(np.stack(snapped)).max() - tol
+    pair_cells = np.stack(np.meshgrid(grid, grid, indexing="ij"), axis=-1).reshape(-1, 2)
+    for i, k in [(0, 1), (0, 2), (1, 2)]:
+        moved = np.tile(ascent.headings, (len(pair_cells), 1))
+        moved[:, [i, k]] = pair_cells
+        assert problem.objective_batch(moved).max() <= ascent.objective + tol, (i, k)
     full = make_solver("grid").solve(problem)
     assert full.info["strategy"] == "product" and full.objective >= ascent.objective - 1e-9
     refined = make_solver("grid", {"refine": 6}).solve(problem)

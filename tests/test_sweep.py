@@ -4,18 +4,29 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from conftest import CliRun
 
-from crh_opt.sweep import Task, code_version, expand, read_rows, run_sweep
+from crh_opt.sweep import code_version, expand, read_rows, run_sweep
 from crh_opt.sweep_report import summarize, write_report
 
 FAST = {"resolution": "12"}
+# Tests that start a Dask cluster: slow, and run one at a time on one xdist worker (two
+# clusters at once oversubscribe the machine and time out).
+Cli = Callable[..., CliRun]
+
+
+def dask_test(test: Callable[..., None]) -> Callable[..., None]:
+    """Mark a test that starts a Dask cluster (see above)."""
+    return pytest.mark.slow(pytest.mark.xdist_group("dask")(test))
 
 
 def _sweep_cmd(out: Path, seeds: str) -> list[str]:
@@ -24,6 +35,7 @@ def _sweep_cmd(out: Path, seeds: str) -> list[str]:
             "--out", str(out)]
 
 
+@pytest.mark.slow
 def test_sigkill_midway_then_resume_loses_and_duplicates_nothing(tmp_path: Path) -> None:
     """Kill a sweep with SIGKILL part-way; the rerun completes it, every key exactly once."""
     out = tmp_path / "sweep.jsonl"
@@ -68,13 +80,46 @@ def test_torn_last_line_is_rerun(tmp_path: Path) -> None:
     assert all(json.loads(line) for line in out.read_text().splitlines())
 
 
-def test_code_version_is_part_of_the_key() -> None:
-    """Rows are keyed by the code version, so changed code never reuses old rows."""
-    task = Task(family="m2n4", seed=1)
-    version = code_version()
-    assert task.key(version).endswith(version) and task.key(version) != task.key("0+other")
+@pytest.mark.parametrize("package", ["crh_opt", "solvers", "bounds", "policies"])
+def test_code_version_changes_with_the_source_of_every_package(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, package: str
+) -> None:
+    """Editing any source file of the installed packages changes `code_version`; undoing the
+    edit restores it. Checked on a copy of the source tree (``crh_opt.__file__`` points there)."""
+    import crh_opt
+
+    root = Path(crh_opt.__file__).resolve().parent.parent
+    for pkg in ("crh_opt", "solvers", "bounds", "policies"):
+        shutil.copytree(root / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(crh_opt, "__file__", str(tmp_path / "crh_opt" / "__init__.py"))
+    before = code_version()
+    source = tmp_path / package / "__init__.py"
+    text = source.read_text()
+    source.write_text(text + "\n# an edit\n")
+    assert code_version() != before
+    source.write_text(text)
+    assert code_version() == before
 
 
+def test_rows_of_other_code_are_rerun_not_reused(tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """A rerun under the same code skips every task; under changed code it runs every task
+    again (the old rows stay in the file, keyed by their own version)."""
+    import crh_opt.sweep as sweep
+
+    out = tmp_path / "s.jsonl"
+    tasks = expand(["m2n1"], range(2), solver_options=FAST)
+    first = run_sweep(tasks, out, workers=0, progress=False)
+    again = run_sweep(tasks, out, workers=0, progress=False)
+    assert (first.ran, again.skipped, again.ran) == (2, 2, 0)
+    monkeypatch.setattr(sweep, "code_version", lambda: "0+other")
+    changed = run_sweep(tasks, out, workers=0, progress=False)
+    assert (changed.skipped, changed.ran) == (0, 2)
+    rows = read_rows(out)
+    assert sorted(r["code_version"] for r in rows) == sorted([code_version()] * 2 + ["0+other"] * 2)
+
+
+@dask_test
 def test_dask_worker_killed_midway_has_its_tasks_retried(tmp_path: Path) -> None:
     """SIGKILL one Dask worker process during a sweep: every task still yields one row."""
     from dask.distributed import Client, LocalCluster
@@ -128,18 +173,18 @@ def test_summary_numbers_equal_the_rows(tmp_path: Path) -> None:
     assert summarize([]) == []
 
 
-def test_cli_sweep_runs_unchanged_on_an_existing_cluster(tmp_path: Path) -> None:
+@dask_test
+def test_cli_sweep_runs_unchanged_on_an_existing_cluster(cli: Cli, tmp_path: Path) -> None:
     """``crh-opt sweep --scheduler ADDRESS`` submits to a running dask.distributed cluster."""
     from dask.distributed import LocalCluster
 
     out = tmp_path / "cluster.jsonl"
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                       dashboard_address=":0") as cluster:
-        cmd = _sweep_cmd(out, "0:4")
-        cmd[cmd.index("--workers") + 1] = "2"  # ignored with --scheduler
-        proc = subprocess.run([*cmd, "--scheduler", cluster.scheduler_address,
-                               "--report", str(tmp_path / "rep")], capture_output=True,
-                              text=True, timeout=300, check=False)
+        args = _sweep_cmd(out, "0:4")[3:]  # in-process: `crh-opt sweep ...`
+        args[args.index("--workers") + 1] = "2"  # ignored with --scheduler
+        proc = cli(*args, "--scheduler", cluster.scheduler_address,
+                   "--report", str(tmp_path / "rep"))
     assert proc.returncode == 0, proc.stderr
     assert sorted(r["seed"] for r in read_rows(out)) == [0, 1, 2, 3]
     assert "ran 4" in proc.stdout

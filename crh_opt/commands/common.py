@@ -1,11 +1,14 @@
-"""Arguments shared by several subcommands."""
+"""Arguments and output helpers shared by several subcommands."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 from typing import Any
 
-from crh_opt.formulations import FORMULATIONS
+from crh_opt.options import parse_pairs
+from crh_opt.plugins import FORMULATIONS, SOLVERS
 from crh_opt.scenario import Scenario, load_scenario
 
 
@@ -28,10 +31,9 @@ def add_solver(parser: argparse.ArgumentParser) -> None:
     parser : argparse.ArgumentParser
         The subcommand's parser.
     """
-    from solvers import SOLVERS
-
     parser.add_argument(
-        "--solver", default="grid", choices=list(SOLVERS), help="P_k solver (default: grid)"
+        "--solver", default=None, choices=list(SOLVERS),
+        help="P_k solver (default: the formulation's own: grid, or rollout for team)"
     )
     parser.add_argument(
         "--solver-opt",
@@ -87,8 +89,6 @@ def solver_options(args: argparse.Namespace) -> dict[str, Any]:
     dict
         Option name -> raw string value.
     """
-    from solvers import parse_pairs
-
     return dict(parse_pairs(args.solver_opt))
 
 
@@ -106,3 +106,37 @@ def scenario(args: argparse.Namespace) -> Scenario:
         The validated scenario.
     """
     return load_scenario(args.scenario)
+
+
+def emit(text: str, out: str | None) -> None:
+    """Write ``text`` to ``out`` atomically, or to stdout when ``out`` is None.
+
+    Parameters
+    ----------
+    text : str
+        The output.
+    out : str or None
+        Destination file.
+    """
+    if out is None:
+        sys.stdout.write(text if text.endswith("\n") else text + "\n")
+    else:
+        from crh_opt.fileio import atomic_write_text
+
+        atomic_write_text(out, text if text.endswith("\n") else text + "\n")
+
+
+def dumps(doc: Any) -> str:
+    """JSON text of ``doc`` (never NaN or infinity).
+
+    Parameters
+    ----------
+    doc : Any
+        A JSON-serialisable value.
+
+    Returns
+    -------
+    str
+        Indented JSON.
+    """
+    return json.dumps(doc, indent=1, allow_nan=False) + "\n"

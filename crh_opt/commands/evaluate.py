@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         Exit status.
     """
     from crh_opt.api import expected_reward_terms
-    from crh_opt.cli import dumps, emit
+    from crh_opt.commands.common import dumps, emit
 
     sc = scenario(args)
     if not math.isfinite(args.time) or args.time < 0:

@@ -29,9 +29,8 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status.
     """
-    from crh_opt.cli import emit
-    from crh_opt.formulations import FORMULATIONS
-    from solvers import SOLVERS
+    from crh_opt.commands.common import emit
+    from crh_opt.plugins import BOUNDS, FORMULATIONS, POLICIES, SOLVERS
 
     lines = ["solvers (--solver NAME --solver-opt KEY=VALUE):"]
     for name, spec in SOLVERS.items():
@@ -40,5 +39,13 @@ def run(args: argparse.Namespace) -> int:
     lines.append("formulations (--formulation NAME):")
     for name, form in FORMULATIONS.items():
         lines.append(f"  {name:<12} {form.description}")
+    lines.append("bound methods (crh-opt bound --method NAME):")
+    for name, bspec in BOUNDS.items():
+        lines.append(f"  {name:<12} {bspec.summary}")
+    lines.append("policies (sweep --policy NAME; crh is the CRH controller):")
+    lines.append(f"  {'crh':<12} the CRH controller with --solver and --formulation")
+    for name, pspec in POLICIES.items():
+        opts = ", ".join(f"{f.name}={f.default}" for f in dataclasses.fields(pspec.options))
+        lines.append(f"  {name:<12} {pspec.summary}; options: {opts or 'none'}")
     emit("\n".join(lines), None)
     return 0

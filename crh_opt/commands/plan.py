@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
         Exit status.
     """
     from crh_opt.api import plan
-    from crh_opt.cli import dumps, emit
+    from crh_opt.commands.common import dumps, emit
 
     sc = scenario(args)
     problem, result = plan(sc, args.solver, solver_options(args), args.formulation, args.seed)
@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         doc = {
             "format": "crh-plan/1",
             "scenario": sc.name,
-            "solver": args.solver,
+            "solver": result.solver,
             "formulation": problem.formulation,
             "time": problem.time,
             "horizon": problem.horizon,

@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         Exit status.
     """
     from crh_opt.api import simulate
-    from crh_opt.cli import emit
+    from crh_opt.commands.common import emit
     from crh_opt.errors import OptionError
     from crh_opt.fileio import check_writable
 

@@ -8,6 +8,7 @@ import sys
 from collections.abc import Collection
 
 from crh_opt.errors import OptionError
+from crh_opt.plugins import BOUNDS, SOLVERS, policy_names, unknown
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -40,7 +41,7 @@ def _names(values: list[str], registry: Collection[str], what: str) -> list[str]
     names = [n for v in values for n in v.split(",") if n]
     for n in names:
         if n not in registry:
-            raise OptionError(f"unknown {what} {n!r} (choose from {', '.join(registry)})")
+            raise OptionError(unknown(what, n, list(registry)))
     return names
 
 
@@ -65,11 +66,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--family", action="append", required=True,
                         help="scenario family (repeatable or comma-separated; crh_opt.families)")
     parser.add_argument("--seeds", default="0:10", help="A:B or a,b,c (default 0:10)")
-    parser.add_argument("--solver", action="append", default=[], help="solver(s), default grid")
+    parser.add_argument("--solver", action="append", default=[],
+                        help="solver(s); default: each formulation's own (grid; rollout for team)")
     parser.add_argument("--solver-opt", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--formulation", action="append", default=[],
                         help="formulation(s), default paper")
-    parser.add_argument("--policy", action="append", default=[], help="crh and/or assignment")
+    parser.add_argument("--policy", action="append", default=[],
+                        help="crh and/or a baseline policy (crh-opt list)")
     parser.add_argument("--bound", default=None, help="bound method computed per mission")
     parser.add_argument("--out", required=True, help="JSONL file (resumed if it exists)")
     parser.add_argument("--workers", type=int, default=2, help="local processes (0: in process)")
@@ -93,36 +96,34 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status.
     """
-    from crh_opt.api import POLICIES
-    from crh_opt.families import FAMILIES
+    from crh_opt.families import FAMILIES, FAMILY_ALIASES
     from crh_opt.fileio import check_writable
+    from crh_opt.options import parse_pairs
+    from crh_opt.solving import solver_description
     from crh_opt.sweep import expand, read_rows, run_sweep
     from crh_opt.sweep_report import write_report
-    from solvers import SOLVERS, parse_pairs, solver_description
 
     check_writable(args.out, "--out")
     if args.report:
         check_writable(args.report + ".md", "--report")
     if args.workers < 0:
         raise OptionError("--workers must be >= 0")
-    solvers = _names(args.solver or ["grid"], SOLVERS, "solver")
+    solvers = _names(args.solver, SOLVERS, "solver") or [""]
     options = parse_pairs(args.solver_opt)
     for s in solvers:
-        solver_description(s, options)  # validate options before any work
+        if s:
+            solver_description(s, options)  # validate options before any work
     tasks = expand(
-        families=_names(args.family, FAMILIES, "family"),
+        families=_names(args.family, [*FAMILIES, *FAMILY_ALIASES], "family"),
         seeds=parse_seeds(args.seeds),
         solvers=solvers,
         formulations=_formulations(args.formulation or ["paper"]),
-        policies=_names(args.policy or ["crh"], POLICIES, "policy"),
+        policies=_names(args.policy or ["crh"], policy_names(), "policy"),
         solver_options=options,
         bound=args.bound,
     )
     if args.bound:
-        from bounds import BOUNDS
-
-        if args.bound not in BOUNDS:
-            raise OptionError(f"unknown bound {args.bound!r} (choose from {', '.join(BOUNDS)})")
+        BOUNDS.lookup(args.bound)
     stats = run_sweep(tasks, args.out, workers=args.workers, scheduler=args.scheduler,
                       progress=not args.no_progress)
     line = (f"sweep: {stats.total} tasks, {stats.skipped} already in {args.out}, ran {stats.ran} "

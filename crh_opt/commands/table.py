@@ -17,11 +17,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser : argparse.ArgumentParser
         The subcommand's parser.
     """
-    from crh_opt.formulations import FORMULATIONS
-    from solvers import SOLVERS
+    from crh_opt.plugins import FORMULATIONS, SOLVERS
 
     parser.add_argument("scenarios", nargs="+", metavar="SCENARIO")
-    parser.add_argument("--solver", default="grid", choices=list(SOLVERS))
+    parser.add_argument("--solver", default=None, choices=list(SOLVERS),
+                        help="P_k solver (default: the formulation's own)")
     parser.add_argument("--solver-opt", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--formulation", default=None, type=formulation_name,
                         help=f"formulation ({', '.join(FORMULATIONS)}), optional :KEY=VALUE,...")
@@ -46,20 +46,20 @@ def run(args: argparse.Namespace) -> int:
     """
     from pathlib import Path
 
-    from bounds import BOUNDS
     from crh_opt.errors import OptionError
     from crh_opt.fileio import check_writable
+    from crh_opt.plugins import BOUNDS
     from crh_opt.scenario import load_scenario
+    from crh_opt.solving import solver_description
     from crh_opt.table import markdown, table_row, write_table
-    from solvers import solver_description
 
-    if args.bound not in BOUNDS:
-        raise OptionError(f"unknown bound {args.bound!r} (choose from {', '.join(BOUNDS)})")
+    BOUNDS.lookup(args.bound)
     if not Path(args.out).is_dir():
         raise OptionError(f"--out {args.out}: no such directory")
     check_writable(Path(args.out) / f"{args.stem}.md", "--out")
     opts = solver_options(args)
-    solver_description(args.solver, opts)
+    if args.solver is not None:
+        solver_description(args.solver, opts)
     scenarios = [load_scenario(p) for p in args.scenarios]  # all validated before any work
     rows = [table_row(sc, args.solver, opts, args.formulation, args.bound, args.seed)
             for sc in scenarios]

@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status.
     """
-    from crh_opt.cli import emit
+    from crh_opt.commands.common import emit
 
     sc = scenario(args)
     emerging = sum(1 for t in sc.targets if t.appears_at > 0)

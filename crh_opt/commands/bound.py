@@ -6,6 +6,11 @@ import argparse
 import math
 from typing import Any
 
+from crh_opt.bounding import compute_bound
+from crh_opt.commands.common import add_scenario, dumps, emit, scenario
+from crh_opt.errors import OptionError
+from crh_opt.plugins import BOUNDS
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``bound`` arguments.
@@ -15,9 +20,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser : argparse.ArgumentParser
         The subcommand's parser.
     """
-    from bounds.registry import BOUNDS
-    from crh_opt.commands.common import add_scenario
-
     add_scenario(parser)
     parser.add_argument("--method", default="all", choices=[*BOUNDS, "all"],
                         help="bound method (default: all)")
@@ -49,10 +51,8 @@ def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
     Returns
     -------
     dict
-        Option values for `bounds.compute_bound`.
+        Option values for `crh_opt.bounding.compute_bound`.
     """
-    from crh_opt.errors import OptionError
-
     limit = args.time_limit
     if not (math.isfinite(limit) and limit > 0):
         raise OptionError(f"--time-limit must be a number of seconds > 0, got {limit:g}")
@@ -86,18 +86,11 @@ def run(args: argparse.Namespace) -> int:
         Exit status (0 also when a method reports ``time_limit`` or ``too_large``: the status
         field says so).
     """
-    from bounds.model import step_model
-    from bounds.registry import BOUNDS, compute_bound
-    from bounds.result import with_model_status
-    from crh_opt.cli import dumps, emit
-    from crh_opt.commands.common import scenario
-
     names = list(BOUNDS) if args.method == "all" else [args.method]
     opts = {name: method_options(args, name) for name in names}
     sc = scenario(args)
-    model = step_model(sc)
     shared: dict[str, Any] = {}
-    results = [compute_bound(model, name, opts[name], shared) for name in names]
+    results = [compute_bound(sc, name, opts[name], shared) for name in names]
     timing = not args.no_timing
     if args.method != "all":
         doc = {**results[0].to_dict(timing), "scenario": sc.name}
@@ -117,8 +110,8 @@ def run(args: argparse.Namespace) -> int:
         "min_completion_time": None if ex is None else ex["min_completion_time"],
         "sequence": [] if ex is None else ex["sequence"],
         "elapsed_s": sum(r.elapsed_s for r in results) if timing else None,
-        "status": with_model_status("ok", model) if best is not None
-        else "failed: no method established a bound",
+        # The tightest method's status carries what its model leaves out (emerging targets).
+        "status": best.status if best is not None else "failed: no method established a bound",
         "results": [r.to_dict(timing) for r in results],
     }
     if args.json:

@@ -1,0 +1,168 @@
+"""Depth-first search over every sequence of the step model, optionally branch and bound, compiled.
+
+A node is pruned when its bound (`bounds.kernels.node_bounds`) is below the incumbent by more
+than a relative 1e-9 (floating point slack), so pruning never discards a sequence that beats the
+incumbent: the pruned search returns the same optimum as plain enumeration.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from bounds.kernels.clock import now
+from bounds.kernels.node_bounds import Scratch, make_scratch, remaining_bound, remaining_time
+from bounds.kernels.visit import apply_visit
+from bounds.model import KernelArrays
+
+SLACK = 1e-9
+
+
+@nb.njit(cache=True)
+def _expand(depth: int, pos: np.ndarray, tim: np.ndarray, acc: np.ndarray, visited: np.ndarray,
+            ck: np.ndarray, cj: np.ndarray, cp: np.ndarray, order: np.ndarray, cn: np.ndarray,
+            ci: np.ndarray, tmp: np.ndarray, arrays: KernelArrays, mode: int, prune: bool,
+            use_assignment: int, sc: Scratch) -> int:
+    """Generate, score and order the children of the node at ``depth``; returns leaves scored."""
+    n = arrays.targets.shape[0]
+    pairs = arrays.pairs
+    cnt = 0
+    leaves = 0
+    last = depth == n - 1
+    for j in range(n):
+        if visited[j]:
+            continue
+        for q in range(pairs.shape[0]):
+            tau, val, _h = apply_visit(pos[depth], tmp, tim[depth], j, pairs[q, 0], pairs[q, 1],
+                                       arrays)
+            if mode == 0:
+                key = acc[depth] + val
+            else:
+                key = -tau
+            if last:
+                leaves += 1
+            elif prune:
+                visited[j] = True
+                if mode == 0:
+                    key += remaining_bound(tmp, tau, visited, arrays, use_assignment, sc)
+                else:
+                    key = -remaining_time(tmp, tau, visited, arrays, sc)
+                visited[j] = False
+            ck[depth, cnt] = key
+            cj[depth, cnt] = j
+            cp[depth, cnt] = q
+            cnt += 1
+    cn[depth] = cnt
+    ci[depth] = 0
+    if prune:
+        # Most promising first: finds good incumbents early and lets a failed child end the
+        # loop (the rest are no better).
+        o = np.argsort(-ck[depth, :cnt], kind="mergesort")
+        for k in range(cnt):
+            order[depth, k] = o[k]
+    else:
+        for k in range(cnt):
+            order[depth, k] = k
+    return leaves
+
+
+@nb.njit(cache=True)
+def search(arrays: KernelArrays, mode: int, prune: bool, use_assignment: int, best0: float,
+           seq0: np.ndarray, deadline: float, check_every: int
+           ) -> tuple[float, np.ndarray, int, int, int]:
+    """Depth-first search over every sequence of the step model, optionally branch and bound.
+
+    Parameters
+    ----------
+    arrays : KernelArrays
+        The model (N >= 1 targets).
+    mode : int
+        0: maximise the total reward; 1: minimise the last visit's time.
+    prune : bool
+        Prune with the node bounds (module docstring); False is plain enumeration.
+    use_assignment : int
+        Use the assignment position bound at nodes with at least this many targets left (0:
+        never; only the per-target ceilings).
+    best0 : float
+        Incumbent key (reward, or minus the time in mode 1); ``-inf`` for none.
+    seq0 : numpy.ndarray
+        Incumbent sequence, (N, 2) rows (target, pair index).
+    deadline : float
+        ``time.perf_counter()`` value at which to stop (``inf``: never).
+    check_every : int
+        Nodes between clock checks.
+
+    Returns
+    -------
+    tuple
+        (best key, best sequence (N, 2), sequences scored, nodes generated, status) with
+        status 0 when the search finished and 1 when it stopped at the deadline.
+    """
+    n = arrays.targets.shape[0]
+    m = arrays.positions.shape[0]
+    pairs = arrays.pairs
+    width = n * pairs.shape[0]
+    pos = np.empty((n + 1, m, 2))
+    pos[0] = arrays.positions
+    tim = np.empty(n + 1)
+    tim[0] = arrays.start_time
+    acc = np.zeros(n + 1)
+    visited = np.zeros(n, np.bool_)
+    ck = np.empty((n, width))
+    cj = np.empty((n, width), np.int64)
+    cp = np.empty((n, width), np.int64)
+    order = np.empty((n, width), np.int64)
+    cn = np.zeros(n, np.int64)
+    ci = np.zeros(n, np.int64)
+    path = np.zeros((n, 2), np.int64)
+    tmp = np.empty((m, 2))
+    sc = make_scratch(arrays)
+    best = best0
+    best_seq = seq0.copy()
+    leaves = _expand(0, pos, tim, acc, visited, ck, cj, cp, order, cn, ci, tmp, arrays, mode,
+                     prune, use_assignment, sc)
+    nodes = cn[0]
+    status = 0
+    since = 0
+    depth = 0
+    while depth >= 0:
+        if ci[depth] >= cn[depth]:
+            depth -= 1
+            if depth >= 0:
+                visited[path[depth, 0]] = False
+            continue
+        c = order[depth, ci[depth]]
+        ci[depth] += 1
+        key = ck[depth, c]
+        if prune and math.isfinite(best) and key < best - SLACK * (1.0 + abs(best)):
+            ci[depth] = cn[depth]
+            continue
+        j = cj[depth, c]
+        q = cp[depth, c]
+        path[depth, 0] = j
+        path[depth, 1] = q
+        if depth == n - 1:
+            if key > best:
+                best = key
+                for k in range(n):
+                    best_seq[k, 0] = path[k, 0]
+                    best_seq[k, 1] = path[k, 1]
+            continue
+        tau, val, _h = apply_visit(pos[depth], pos[depth + 1], tim[depth], j, pairs[q, 0],
+                                   pairs[q, 1], arrays)
+        tim[depth + 1] = tau
+        acc[depth + 1] = acc[depth] + val
+        visited[j] = True
+        depth += 1
+        leaves += _expand(depth, pos, tim, acc, visited, ck, cj, cp, order, cn, ci, tmp, arrays,
+                          mode, prune, use_assignment, sc)
+        nodes += cn[depth]
+        since += 1
+        if since >= check_every:
+            since = 0
+            if now() > deadline:
+                status = 1
+                break
+    return best, best_seq, leaves, nodes, status

@@ -1,0 +1,149 @@
+"""The team formulation's part of P_k: teams, a warm-started team plan, and its rollout.
+
+Under a formulation with ``team=True``, `build_problem` attaches a `TeamContext`: the vehicles
+grouped in teams of ``team_size`` (`crh_opt.teamplan.form_teams`, keeping the previous step's
+teams whose members are all alive), a plan of routes improved by local search from the previous
+step's plan (`crh_opt.teamplan.plan_routes`: bounded by work, deterministic), and the step h_k.
+The objective of P_k is then the rollout value (`crh_opt.teamplan.rollout_values`): the expected
+reward captured while flying the headings for h_k, exactly as the simulator counts it, plus the
+value of following the plan from the state reached. A heading set that flies every vehicle at
+its team's next target scores the plan's own value whenever nobody reaches a disk within h_k
+(sequential consistency, `crh_opt.teamplan`), so the best heading set found among candidates
+that include those headings never scores below the plan: the rollout improves on its base plan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from crh_opt.objective import TargetArrays
+from crh_opt.teamplan import (
+    TeamArrays,
+    TeamPlan,
+    form_teams,
+    plan_headings,
+    plan_routes,
+    remap_routes,
+    rollout_values,
+    team_arrays,
+)
+
+
+@dataclass(frozen=True, eq=False)
+class TeamContext:
+    """What the team objective needs at one t_k.
+
+    Attributes
+    ----------
+    arrays : TeamArrays
+        The decision vehicles and active targets at t_k.
+    plan : TeamPlan
+        Teams (local vehicle indices) and their routes (local target indices).
+    step : float
+        h_k: how long candidate headings are flown before the plan takes over.
+    vehicle_index : numpy.ndarray
+        Scenario index of each local vehicle (to carry the plan to the next step).
+    target_index : numpy.ndarray
+        Scenario index of each local target.
+    """
+
+    arrays: TeamArrays
+    plan: TeamPlan
+    step: float
+    vehicle_index: np.ndarray
+    target_index: np.ndarray
+
+    def values(self, headings: np.ndarray) -> np.ndarray:
+        """Rollout values of heading vectors, shape (B, M) -> (B,).
+
+        Parameters
+        ----------
+        headings : numpy.ndarray
+            Candidate headings of the decision vehicles.
+
+        Returns
+        -------
+        numpy.ndarray
+            In-step expected reward plus the plan's value from the state reached.
+        """
+        return rollout_values(self.arrays, self.plan.teams, self.plan.routes, headings, self.step)
+
+    def plan_headings(self, fallback: np.ndarray) -> np.ndarray:
+        """Headings that fly every vehicle at its team's next target (the base policy).
+
+        Parameters
+        ----------
+        fallback : numpy.ndarray
+            (M,) headings of vehicles whose team has no target left.
+
+        Returns
+        -------
+        numpy.ndarray
+            (M,) headings.
+        """
+        return plan_headings(self.arrays, self.plan, fallback)
+
+
+def team_context(
+    targets: TargetArrays,
+    positions: np.ndarray,
+    speeds: np.ndarray,
+    time: float,
+    mission_time: float,
+    vehicle_index: np.ndarray,
+    target_index: np.ndarray,
+    *,
+    team_size: int,
+    step: float,
+    passes: int,
+    tolerance: float,
+    previous: TeamContext | None = None,
+) -> TeamContext:
+    """Form teams and plan their routes at t_k, warm-started from the previous step's plan.
+
+    Parameters
+    ----------
+    targets : TargetArrays
+        The active targets over the decision vehicles.
+    positions, speeds : numpy.ndarray
+        The decision vehicles at t_k.
+    time : float
+        t_k.
+    mission_time : float
+        T.
+    vehicle_index, target_index : numpy.ndarray
+        Scenario indices of the decision vehicles and active targets.
+    team_size : int
+        b.
+    step : float
+        h_k.
+    passes : int
+        Local-search passes (work bound).
+    tolerance : float
+        Targets worth at most this are not inserted.
+    previous : TeamContext, optional
+        The previous step's context (its teams and routes seed this step's).
+
+    Returns
+    -------
+    TeamContext
+        The context.
+    """
+    arrays = team_arrays(targets, positions, speeds, time, mission_time)
+    prev_teams = warm = None
+    if previous is not None:
+        vmap = {int(v): i for i, v in enumerate(vehicle_index)}
+        old = previous.plan.teams
+        prev_teams = np.array([[vmap.get(int(previous.vehicle_index[x]), -1) if x >= 0 else -1
+                                for x in row] for row in old], dtype=np.int64).reshape(old.shape)
+    teams = form_teams(positions, speeds, team_size, previous=prev_teams)
+    if previous is not None and prev_teams is not None:
+        tmap = {int(t): j for j, t in enumerate(target_index)}
+        target_map = np.array([tmap.get(int(t), -1) for t in previous.target_index],
+                              dtype=np.int64)
+        warm = remap_routes(prev_teams, previous.plan.routes, teams, target_map)
+    plan = plan_routes(arrays, teams, warm, passes=passes, tolerance=tolerance)
+    return TeamContext(arrays=arrays, plan=plan, step=float(step),
+                       vehicle_index=np.array(vehicle_index), target_index=np.array(target_index))

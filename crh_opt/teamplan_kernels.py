@@ -1,0 +1,838 @@
+"""Compiled (numba) kernels of the team plan: visit, route and plan values, local search, rollout.
+
+The value model and the moves are documented in `crh_opt.teamplan`; this module holds only the
+kernels. They take the problem as a `crh_opt.teamplan.TeamArrays` (a NamedTuple, which numba
+passes as a tuple). Every value comes from one function, `visit`, on legs computed by one
+function, `fill_legs`, so the local search, `plan_value` and the rollout's continuation agree to
+the last bit on the same route.
+
+Per-pair capture parameters are read through *team tables* (`team_tables`): for team k, target j
+and lead slot m, ``wait[k, j, m, m2] = d*_j(lead, member m2) / V_m2`` and ``prob[k, j, m]`` = the
+capture probability with that lead. Gathering them once keeps the search's inner loop away from
+the (N, M, M) arrays, whose entries for one team are N pages apart.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numba as nb
+import numpy as np
+
+if TYPE_CHECKING:
+    from crh_opt.teamplan import TeamArrays
+
+INF = np.inf
+# Relative slack below which a move is not an improvement: keeps floating-point noise from
+# making the search cycle between equal-valued plans.
+IMPROVE_RTOL = 1e-10
+
+# (wait, prob, inv_speed, leg0, dd, reward params, target x/y/size): see `team_tables`,
+# `start_legs`, `target_distances`.
+Model = tuple[np.ndarray, ...]
+
+# The search's inner functions allocate nothing, so they are compiled without the NRT: numba
+# would otherwise count references to every array of the tuples they pass around, at each call,
+# which costs more than the visits they evaluate.
+hot = nb.njit(cache=True, _nrt=False)
+
+
+@hot
+def _copy(dst: np.ndarray, d0: int, src: np.ndarray, s0: int, n: int) -> None:
+    """dst[d0 : d0 + n] = src[s0 : s0 + n] (a slice assignment may allocate; this does not)."""
+    for c in range(n):
+        dst[d0 + c] = src[s0 + c]
+State = tuple[Any, ...]
+
+
+@nb.njit(cache=True)
+def reward_at(t: float, r_max: float, deadline: float, alpha: float, beta: float) -> float:
+    """R_j(t) of `crh_opt.reward.reward` for one target."""
+    if t <= deadline:
+        return r_max * (1.0 - alpha * t / deadline)
+    return r_max * (1.0 - alpha) * math.exp(-beta * (t - deadline))
+
+
+@nb.njit(cache=True)
+def probability_at(d: float, d_star: float, p_max: float, p_min: float, decay: float) -> float:
+    """p(d) of `crh_opt.capture.capture_probability` for one pair."""
+    if d < d_star:
+        return p_max
+    return p_min + (p_max - p_min) * math.exp(-decay * (d - d_star))
+
+
+@nb.njit(cache=True)
+def entry_time(px: float, py: float, vx: float, vy: float, cx: float, cy: float,
+               r: float) -> float:
+    """First s >= 0 with |p + v s - c| <= r, as `crh_opt.geometry.first_entry_times` has it."""
+    rx = px - cx
+    ry = py - cy
+    a = vx * vx + vy * vy
+    b = 2.0 * (rx * vx + ry * vy)
+    c0 = rx * rx + ry * ry - r * r
+    if c0 <= 0.0:
+        return 0.0
+    disc = b * b - 4.0 * a * c0
+    if b < 0.0 and disc >= 0.0 and a > 0.0:
+        return 2.0 * c0 / (-b + math.sqrt(disc))
+    return INF
+
+
+@nb.njit(cache=True)
+def compact_teams(teams: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Members of each team row, ascending, without the -1 padding; and their counts."""
+    k, w = teams.shape
+    members = np.full((k, max(w, 1)), -1, dtype=np.int64)
+    nmem = np.zeros(k, dtype=np.int64)
+    for r in range(k):
+        for c in range(w):
+            if teams[r, c] >= 0:
+                members[r, nmem[r]] = teams[r, c]
+                nmem[r] += 1
+        members[r, : nmem[r]] = np.sort(members[r, : nmem[r]])
+    return members, nmem
+
+
+@nb.njit(cache=True)
+def team_tables(A: TeamArrays, members: np.ndarray, nmem: np.ndarray, routes: np.ndarray,
+                every: bool) -> Model:
+    """Wait offsets and probabilities per (team, target, lead slot); see the module docstring.
+
+    With ``every`` all targets are filled for every team, otherwise only the targets of each
+    team's own route (the rest stay 0 and must not be visited by that team).
+    """
+    kk, w = members.shape
+    n = A.y.shape[0]
+    wait = np.zeros((kk, n, w, w))
+    prob = np.zeros((kk, n, w))
+    for k in range(kk):
+        nm = nmem[k]
+        count = n if every else routes.shape[1]
+        for c in range(count):
+            j = c if every else routes[k, c]
+            if j < 0 or j >= n:
+                if every:
+                    continue
+                break
+            for m in range(nm):
+                li = members[k, m]
+                p = INF
+                for m2 in range(nm):
+                    if m2 == m:
+                        continue
+                    i = members[k, m2]
+                    wait[k, j, m, m2] = A.d_star[j, li, i] / A.speeds[i]
+                    p = min(p, A.p_max[j, li, i])
+                prob[k, j, m] = A.single_p_min[j] if nm == 1 else p
+    inv = np.empty(A.speeds.shape[0])
+    for i in range(inv.shape[0]):
+        inv[i] = 1.0 / A.speeds[i]
+    rp = np.empty((n, 4))
+    ysz = np.empty((n, 3))
+    for j in range(n):
+        rp[j, 0] = A.r_max[j]
+        rp[j, 1] = A.deadline[j]
+        rp[j, 2] = A.alpha[j]
+        rp[j, 3] = A.beta[j]
+        ysz[j, 0] = A.y[j, 0]
+        ysz[j, 1] = A.y[j, 1]
+        ysz[j, 2] = A.size[j]
+    return wait, prob, inv, np.empty((0, 0)), np.empty((0, 0)), rp, ysz
+
+
+@nb.njit(cache=True)
+def start_legs(A: TeamArrays, inv: np.ndarray) -> np.ndarray:
+    """Travel time of each vehicle from its position to each disk, (M, N)."""
+    m, n = A.positions.shape[0], A.y.shape[0]
+    out = np.empty((m, n))
+    for i in range(m):
+        for j in range(n):
+            dx = A.positions[i, 0] - A.y[j, 0]
+            dy = A.positions[i, 1] - A.y[j, 1]
+            out[i, j] = max(math.sqrt(dx * dx + dy * dy) - A.size[j], 0.0) * inv[i]
+    return out
+
+
+@hot
+def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarray, nm: int,
+              loc: int, times: np.ndarray, seq: np.ndarray, n: int,
+              skip: np.ndarray) -> tuple[float, bool]:
+    """Team k visits ``seq[:n]`` in order from state (loc, times): returns (value, still counting).
+
+    ``loc < 0``: member m starts from ``pos[members[k, m]]``, else all are at y[loc];
+    ``times[m]`` is when member m is available, updated in place. Stops at a -1 or at the first
+    capture after T (the flag is then False and ``times`` holds that visit's arrivals). Targets
+    with ``skip[j]`` set are passed over (the rollout's in-step captures). The model's ``leg0``
+    and ``dd`` (when they have rows) are lookups of the very same numbers as computed here.
+
+    This is the one implementation of a visit (module docstring of `crh_opt.teamplan`); it is
+    written out in one loop because a call per visit costs more than the visit in numba.
+    """
+    wait, prob, inv, leg0, dd, rp, ysz = model
+    total = 0.0
+    for q in range(n):
+        j = seq[q]
+        if j < 0:
+            break
+        if skip[j]:
+            continue
+        lead = 0
+        best = INF
+        if loc >= 0:
+            if dd.shape[0] > 0:
+                d = dd[loc, j]
+            else:
+                dx = ysz[loc, 0] - ysz[j, 0]
+                dy = ysz[loc, 1] - ysz[j, 1]
+                d = max(math.sqrt(dx * dx + dy * dy) - ysz[j, 2], 0.0)
+            for m in range(nm):
+                a = times[m] + d * inv[members[k, m]]
+                times[m] = a
+                if a < best:
+                    best = a
+                    lead = m
+        else:
+            for m in range(nm):
+                i = members[k, m]
+                if leg0.shape[0] > 0:
+                    leg = leg0[i, j]
+                else:
+                    dx = pos[i, 0] - ysz[j, 0]
+                    dy = pos[i, 1] - ysz[j, 1]
+                    leg = max(math.sqrt(dx * dx + dy * dy) - ysz[j, 2], 0.0) * inv[i]
+                a = times[m] + leg
+                times[m] = a
+                # Members are ascending: a strict < leaves lead ties to the lowest index.
+                if a < best:
+                    best = a
+                    lead = m
+        tau = best
+        for m in range(nm):
+            if m != lead:
+                c = times[m] - wait[k, j, lead, m]
+                if c > tau:
+                    tau = c
+        if tau > T:
+            return total, False
+        for m in range(nm):
+            if times[m] < tau:
+                times[m] = tau
+        r_max, deadline, alpha, beta = rp[j, 0], rp[j, 1], rp[j, 2], rp[j, 3]
+        if tau <= deadline:
+            r = r_max * (1.0 - alpha * tau / deadline)
+        else:
+            r = r_max * (1.0 - alpha) * math.exp(-beta * (tau - deadline))
+        total += r * prob[k, j, lead]
+        loc = j
+    return total, True
+
+
+@nb.njit(cache=True)
+def plan_value_kernel(A: TeamArrays, pos: np.ndarray, t0: float, members: np.ndarray,
+                      nmem: np.ndarray, routes: np.ndarray, skip: np.ndarray,
+                      model: Model) -> float:
+    """Sum over teams of the route values, every member at ``pos`` available at ``t0``."""
+    times = np.empty(members.shape[1])
+    total = 0.0
+    for k in range(members.shape[0]):
+        nm = nmem[k]
+        if nm == 0:
+            continue
+        times[:nm] = t0
+        v, _ok = seq_value(A.mission_time, model, pos, k, members, nm, -1, times, routes[k],
+                           routes.shape[1], skip)
+        total += v
+    return total
+
+
+# ------------------------------------------------------------------------------------------
+# Local search. S = (members, nmem, routes, lens, pre_t, pre_v, pre_ok, model, where, at, nbr)
+# and Wk = (times, one, scratch, scratch2, noskip, evals). pre_*[k, q] is route k's state
+# after its first q visits: member times, value so far, and whether the route still counts;
+# where[j], at[j] locate target j (route, position; where = -1 if unrouted); nbr[j] lists the
+# targets nearest to j, which restrict the moves between routes (granular neighbourhoods).
+# ------------------------------------------------------------------------------------------
+
+
+@hot
+def _refresh(A: TeamArrays, S: State, Wk: State, k: int) -> None:
+    """Recompute the prefix states of route k."""
+    members, nmem, routes, lens, pre_t, pre_v, pre_ok, model = S[:8]
+    times, noskip = Wk[0], Wk[4]
+    nm = nmem[k]
+    times[:nm] = A.time
+    _copy(pre_t[k, 0], 0, times, 0, nm)
+    pre_v[k, 0] = 0.0
+    pre_ok[k, 0] = True
+    loc = -1
+    total = 0.0
+    ok = True
+    for q in range(lens[k]):
+        if ok:
+            v, ok = seq_value(A.mission_time, model, A.positions, k, members, nm, loc, times,
+                              routes[k, q:], 1, noskip)
+            total += v
+            loc = routes[k, q]
+        _copy(pre_t[k, q + 1], 0, times, 0, nm)
+        pre_v[k, q + 1] = total
+        pre_ok[k, q + 1] = ok
+
+
+@hot
+def _eval_from(A: TeamArrays, S: State, Wk: State, k: int, q: int, seq: np.ndarray,
+               n: int) -> float:
+    """Value of route k changed from position q on: its first q visits, then ``seq[q:n]``."""
+    members, nmem, routes, _lens, pre_t, pre_v, pre_ok, model = S[:8]
+    times, noskip, evals = Wk[0], Wk[4], Wk[5]
+    evals[0] += 1
+    if not pre_ok[k, q]:
+        return pre_v[k, q]
+    nm = nmem[k]
+    _copy(times, 0, pre_t[k, q], 0, nm)
+    loc = routes[k, q - 1] if q > 0 else -1
+    v, _ok = seq_value(A.mission_time, model, A.positions, k, members, nm, loc, times, seq[q:],
+                       n - q, noskip)
+    return pre_v[k, q] + v
+
+
+@hot
+def _visit_gain(A: TeamArrays, S: State, Wk: State, k: int, q: int, x: int) -> float:
+    """Value of visiting x right after route k's first q visits: bounds an insertion's gain.
+
+    The visits after x can only lose (they start later; R is non-increasing), up to the
+    capture-offset slack (the next leg starts at y[x], not at its disk) and lead-dependent
+    p_max; the bound only decides which insertions are evaluated exactly.
+    """
+    members, nmem, routes, _lens, pre_t, _pre_v, _pre_ok, model = S[:8]
+    times, one, noskip = Wk[0], Wk[1], Wk[4]
+    nm = nmem[k]
+    _copy(times, 0, pre_t[k, q], 0, nm)
+    loc = routes[k, q - 1] if q > 0 else -1
+    one[0] = x
+    v, _ok = seq_value(A.mission_time, model, A.positions, k, members, nm, loc, times, one, 1,
+                       noskip)
+    return v
+
+
+@hot
+def _insertion(A: TeamArrays, S: State, Wk: State, k: int, q: int, x: int, base: float,
+               best: float) -> float:
+    """``base`` + gain of inserting x at position q of route k, or -inf if it cannot beat best."""
+    nmem, routes, lens, pre_v, pre_ok = S[1], S[2], S[3], S[5], S[6]
+    if nmem[k] == 0 or q > lens[k] or not pre_ok[k, q]:
+        return -INF
+    if base + _visit_gain(A, S, Wk, k, q, x) <= best:
+        return -INF
+    ln = lens[k]
+    scratch = Wk[2]
+    _with_insert(routes, k, ln, q, x, scratch)
+    return base + _eval_from(A, S, Wk, k, q, scratch, ln + 1) - pre_v[k, ln]
+
+
+@hot
+def _best_insertion(A: TeamArrays, S: State, Wk: State, x: int, skip_route: int, base: float,
+                    best: float) -> tuple[float, int, int]:
+    """Best (gain, route, position) for x over route starts, ends and next to its neighbours."""
+    lens, where, at, nbr = S[3], S[8], S[9], S[10]
+    bk, bq = -1, -1
+    for k in range(lens.shape[0]):
+        if k == skip_route:
+            continue
+        for q in (0, lens[k]):
+            g = _insertion(A, S, Wk, k, q, x, base, best)
+            if g > best:
+                best, bk, bq = g, k, q
+    for c in range(nbr.shape[1]):
+        b = nbr[x, c]
+        k = where[b]
+        if k < 0 or k == skip_route:
+            continue
+        for q in (at[b], at[b] + 1):
+            g = _insertion(A, S, Wk, k, q, x, base, best)
+            if g > best:
+                best, bk, bq = g, k, q
+    return best, bk, bq
+
+
+@nb.njit(cache=True)
+def target_distances(A: TeamArrays) -> np.ndarray:
+    """dd[l, j] = distance from y_l to the disk of j, (N, N)."""
+    n = A.y.shape[0]
+    dd = np.empty((n, n))
+    for a in range(n):
+        for j in range(n):
+            dx = A.y[a, 0] - A.y[j, 0]
+            dy = A.y[a, 1] - A.y[j, 1]
+            dd[a, j] = max(math.sqrt(dx * dx + dy * dy) - A.size[j], 0.0)
+    return dd
+
+
+@nb.njit(cache=True)
+def _ceiling(A: TeamArrays, leg0: np.ndarray, j: int) -> float:
+    """R_j at the earliest instant any vehicle can reach the disk of j (bounds R_j(tau))."""
+    t = INF
+    for i in range(leg0.shape[0]):
+        t = min(t, A.time + leg0[i, j])
+    if t > A.mission_time:
+        return 0.0
+    return reward_at(t, A.r_max[j], A.deadline[j], A.alpha[j], A.beta[j])
+
+
+@nb.njit(cache=True)
+def local_search(A: TeamArrays, teams: np.ndarray, warm: np.ndarray, passes: int,
+                 tolerance: float, neighbours: int) -> tuple[np.ndarray, int, float]:
+    """Construct from ``warm`` then improve; returns (routes, evaluations, construction value)."""
+    n = A.y.shape[0]
+    members, nmem = compact_teams(teams)
+    kk, w = members.shape
+    routes = np.full((kk, n + 1), -1, dtype=np.int64)
+    lens = np.zeros(kk, dtype=np.int64)
+    where = np.full(n, -1, dtype=np.int64)
+    at = np.full(n, -1, dtype=np.int64)
+    # Warm routes: present targets, first occurrence only, in their order.
+    for k in range(min(kk, warm.shape[0])):
+        if nmem[k] == 0:
+            continue
+        for c in range(warm.shape[1]):
+            j = warm[k, c]
+            if 0 <= j < n and where[j] < 0:
+                routes[k, lens[k]] = j
+                where[j] = k
+                at[j] = lens[k]
+                lens[k] += 1
+    base = team_tables(A, members, nmem, routes, True)
+    leg0 = start_legs(A, base[2])
+    dd = target_distances(A)
+    model = (base[0], base[1], base[2], leg0, dd, base[5], base[6])
+    g = min(neighbours, n - 1)
+    nbr = np.empty((n, max(g, 0)), dtype=np.int64)
+    for j in range(n):
+        order = np.argsort(dd[j], kind="mergesort")
+        c = 0
+        for b in order:
+            if c >= g:
+                break
+            if b != j:
+                nbr[j, c] = b
+                c += 1
+    pre_t = np.zeros((kk, n + 2, w))
+    pre_v = np.zeros((kk, n + 2))
+    pre_ok = np.zeros((kk, n + 2), dtype=np.bool_)
+    S = (members, nmem, routes, lens, pre_t, pre_v, pre_ok, model, where, at, nbr)
+    Wk = (np.empty(w), np.empty(1, dtype=np.int64), np.full(n + 1, -1, dtype=np.int64),
+          np.full(n + 1, -1, dtype=np.int64), np.zeros(n, dtype=np.bool_),
+          np.zeros(1, dtype=np.int64))
+    for k in range(kk):
+        if nmem[k] > 0:
+            _refresh(A, S, Wk, k)
+    if nmem.sum() == 0:
+        return routes[:, :n], 0, 0.0
+    # Candidates for insertion: targets that can still be worth more than `tolerance`, best first.
+    ceil = np.empty(n)
+    for j in range(n):
+        ceil[j] = _ceiling(A, leg0, j)
+    order = np.argsort(-ceil, kind="mergesort")
+    cand = np.empty(n, dtype=np.int64)
+    ncand = 0
+    for j in order:
+        if ceil[j] > tolerance:
+            cand[ncand] = j
+            ncand += 1
+    _insert_pass(A, S, Wk, _slack(pre_v, lens), cand[:ncand])
+    built = 0.0
+    for k in range(kk):
+        built += pre_v[k, lens[k]]
+    for _ in range(passes):
+        slack = _slack(pre_v, lens)
+        improved = _insert_pass(A, S, Wk, slack, cand[:ncand])
+        improved |= _remove_pass(A, S, Wk, slack)
+        improved |= _relocate_pass(A, S, Wk, slack)
+        improved |= _swap_pass(A, S, Wk, slack)
+        improved |= _tails_pass(A, S, Wk, slack)
+        improved |= _intra_pass(A, S, Wk, slack)
+        _strip_dead(S)
+        if not improved:
+            break
+    return routes[:, :n], Wk[5][0], built
+
+
+@hot
+def _slack(pre_v: np.ndarray, lens: np.ndarray) -> float:
+    total = 0.0
+    for k in range(lens.shape[0]):
+        total += abs(pre_v[k, lens[k]])
+    return IMPROVE_RTOL * (1.0 + total)
+
+
+@hot
+def _apply(A: TeamArrays, S: State, Wk: State, k: int, seq: np.ndarray, n: int) -> None:
+    """Replace route k by ``seq[:n]`` and refresh its prefix states."""
+    routes, lens, where, at = S[2], S[3], S[8], S[9]
+    for q in range(lens[k]):
+        if where[routes[k, q]] == k:
+            where[routes[k, q]] = -1
+    routes[k, :] = -1
+    _copy(routes[k], 0, seq, 0, n)
+    lens[k] = n
+    for q in range(n):
+        where[seq[q]] = k
+        at[seq[q]] = q
+    _refresh(A, S, Wk, k)
+
+
+@hot
+def _with_insert(routes: np.ndarray, k: int, ln: int, q: int, x: int, out: np.ndarray) -> None:
+    """Write route k with x inserted at position q into ``out``."""
+    _copy(out, 0, routes[k], 0, q)
+    out[q] = x
+    _copy(out, q + 1, routes[k], q, ln - q)
+
+
+@hot
+def _insert_pass(A: TeamArrays, S: State, Wk: State, slack: float, cand: np.ndarray) -> bool:
+    """Insert each unrouted candidate at its best position if that gains more than ``slack``."""
+    routes, lens, where = S[2], S[3], S[8]
+    scratch = Wk[2]
+    improved = False
+    for x in cand:
+        if where[x] >= 0:
+            continue
+        _best, bk, bq = _best_insertion(A, S, Wk, x, -1, 0.0, slack)
+        if bk >= 0:
+            _with_insert(routes, bk, lens[bk], bq, x, scratch)
+            _apply(A, S, Wk, bk, scratch, lens[bk] + 1)
+            improved = True
+    return improved
+
+
+@hot
+def _remove_pass(A: TeamArrays, S: State, Wk: State, slack: float) -> bool:
+    """Drop a target when the visits after it gain more than it is worth."""
+    routes, lens, pre_v = S[2], S[3], S[5]
+    scratch = Wk[2]
+    improved = False
+    for k in range(lens.shape[0]):
+        q = 0
+        while q < lens[k]:
+            ln = lens[k]
+            _copy(scratch, 0, routes[k], 0, q)
+            _copy(scratch, q, routes[k], q + 1, ln - q - 1)
+            gain = _eval_from(A, S, Wk, k, q, scratch, ln - 1) - pre_v[k, ln]
+            if gain > slack:
+                _apply(A, S, Wk, k, scratch, ln - 1)
+                improved = True
+            else:
+                q += 1
+    return improved
+
+
+@hot
+def _relocate_pass(A: TeamArrays, S: State, Wk: State, slack: float) -> bool:
+    """Move each routed target to its best position (relocate).
+
+    Candidates: anywhere in its own route; in another route at its start, its end or next to
+    one of the target's neighbours.
+    """
+    routes, lens, pre_v, where, at = S[2], S[3], S[5], S[8], S[9]
+    scratch, without = Wk[2], Wk[3]
+    improved = False
+    for x in range(where.shape[0]):
+        k1 = where[x]
+        if k1 < 0:
+            continue
+        ln1 = lens[k1]
+        q1 = at[x]
+        old1 = pre_v[k1, ln1]
+        _copy(without, 0, routes[k1], 0, q1)
+        _copy(without, q1, routes[k1], q1 + 1, ln1 - q1 - 1)
+        removed = _eval_from(A, S, Wk, k1, q1, without, ln1 - 1) - old1
+        best, bk, bq = slack, -1, -1
+        for q in range(ln1):
+            if q == q1:
+                continue
+            _copy(scratch, 0, without, 0, q)
+            scratch[q] = x
+            _copy(scratch, q + 1, without, q, ln1 - 1 - q)
+            gain = _eval_from(A, S, Wk, k1, min(q, q1), scratch, ln1) - old1
+            if gain > best:
+                best, bk, bq = gain, k1, q
+        best2, bk2, bq2 = _best_insertion(A, S, Wk, x, k1, removed, best)
+        if bk2 >= 0:
+            best, bk, bq = best2, bk2, bq2
+        if bk == k1:
+            _copy(scratch, 0, without, 0, bq)
+            scratch[bq] = x
+            _copy(scratch, bq + 1, without, bq, ln1 - 1 - bq)
+            _apply(A, S, Wk, k1, scratch, ln1)
+            improved = True
+        elif bk >= 0:
+            _apply(A, S, Wk, k1, without, ln1 - 1)
+            _with_insert(routes, bk, lens[bk], bq, x, scratch)
+            _apply(A, S, Wk, bk, scratch, lens[bk] + 1)
+            improved = True
+    return improved
+
+
+@hot
+def _swap(A: TeamArrays, S: State, Wk: State, slack: float, x: int, y: int) -> bool:
+    """Exchange the places of routed targets x and y if that gains more than ``slack``."""
+    routes, lens, pre_v, where, at = S[2], S[3], S[5], S[8], S[9]
+    s1, s2 = Wk[2], Wk[3]
+    k1, q1, k2, q2 = where[x], at[x], where[y], at[y]
+    ln1, ln2 = lens[k1], lens[k2]
+    _copy(s1, 0, routes[k1], 0, ln1)
+    if k1 == k2:
+        s1[q1], s1[q2] = y, x
+        gain = _eval_from(A, S, Wk, k1, min(q1, q2), s1, ln1) - pre_v[k1, ln1]
+        if gain > slack:
+            _apply(A, S, Wk, k1, s1, ln1)
+            return True
+        return False
+    s1[q1] = y
+    _copy(s2, 0, routes[k2], 0, ln2)
+    s2[q2] = x
+    gain = (_eval_from(A, S, Wk, k1, q1, s1, ln1) - pre_v[k1, ln1]
+            + _eval_from(A, S, Wk, k2, q2, s2, ln2) - pre_v[k2, ln2])
+    if gain > slack:
+        _apply(A, S, Wk, k1, s1, ln1)
+        _apply(A, S, Wk, k2, s2, ln2)
+        return True
+    return False
+
+
+@hot
+def _swap_pass(A: TeamArrays, S: State, Wk: State, slack: float) -> bool:
+    """Swap each routed target with its routed neighbours and within its route (first
+    improvement).
+    """
+    routes, lens, where, nbr = S[2], S[3], S[8], S[10]
+    improved = False
+    for x in range(where.shape[0]):
+        if where[x] < 0:
+            continue
+        for c in range(nbr.shape[1]):
+            y = nbr[x, c]
+            if where[y] >= 0 and where[x] >= 0 and _swap(A, S, Wk, slack, x, y):
+                improved = True
+    for k in range(lens.shape[0]):
+        for q1 in range(lens[k]):
+            for q2 in range(q1 + 1, lens[k]):
+                if _swap(A, S, Wk, slack, routes[k, q1], routes[k, q2]):
+                    improved = True
+    return improved
+
+
+@hot
+def _tails(A: TeamArrays, S: State, Wk: State, slack: float, k1: int, q1: int, k2: int,
+           q2: int) -> bool:
+    """Exchange tails: k1[:q1] + k2[q2:] and k2[:q2] + k1[q1:], if that gains enough."""
+    routes, lens, pre_v = S[2], S[3], S[5]
+    s1, s2 = Wk[2], Wk[3]
+    ln1, ln2 = lens[k1], lens[k2]
+    if k1 == k2 or (q1 == ln1 and q2 == ln2):
+        return False
+    n1 = q1 + ln2 - q2
+    n2 = q2 + ln1 - q1
+    _copy(s1, 0, routes[k1], 0, q1)
+    _copy(s1, q1, routes[k2], q2, ln2 - q2)
+    _copy(s2, 0, routes[k2], 0, q2)
+    _copy(s2, q2, routes[k1], q1, ln1 - q1)
+    gain = (_eval_from(A, S, Wk, k1, q1, s1, n1) - pre_v[k1, ln1]
+            + _eval_from(A, S, Wk, k2, q2, s2, n2) - pre_v[k2, ln2])
+    if gain > slack:
+        _apply(A, S, Wk, k1, s1, n1)
+        _apply(A, S, Wk, k2, s2, n2)
+        return True
+    return False
+
+
+@hot
+def _tails_pass(A: TeamArrays, S: State, Wk: State, slack: float) -> bool:
+    """Exchange tails (2-opt*) where the new link k1[q1 - 1] -> k2[q2] joins neighbours.
+
+    Also tries exchanging whole routes between teams.
+    """
+    nmem, routes, lens, where, at, nbr = S[1], S[2], S[3], S[8], S[9], S[10]
+    kk = lens.shape[0]
+    improved = False
+    for k1 in range(kk):
+        if nmem[k1] == 0:
+            continue
+        for k2 in range(k1 + 1, kk):
+            if nmem[k2] > 0 and _tails(A, S, Wk, slack, k1, 0, k2, 0):
+                improved = True
+        q1 = 1
+        while q1 <= lens[k1]:
+            a = routes[k1, q1 - 1]
+            for c in range(nbr.shape[1]):
+                b = nbr[a, c]
+                k2 = where[b]
+                if k2 >= 0 and k2 != k1 and routes[k1, q1 - 1] == a and _tails(
+                    A, S, Wk, slack, k1, q1, k2, at[b]
+                ):
+                    improved = True
+            q1 += 1
+    return improved
+
+
+@hot
+def _intra_pass(A: TeamArrays, S: State, Wk: State, slack: float) -> bool:
+    """2-opt (reverse a segment) and or-opt (move a segment of 2 or 3, either way round)."""
+    routes, lens, pre_v = S[2], S[3], S[5]
+    scratch = Wk[2]
+    improved = False
+    for k in range(lens.shape[0]):
+        for a in range(lens[k]):
+            for b in range(a + 1, lens[k]):
+                ln = lens[k]
+                _copy(scratch, 0, routes[k], 0, ln)
+                for c in range(b - a + 1):
+                    scratch[a + c] = routes[k, b - c]
+                gain = _eval_from(A, S, Wk, k, a, scratch, ln) - pre_v[k, ln]
+                if gain > slack:
+                    _apply(A, S, Wk, k, scratch, ln)
+                    improved = True
+        for seg in (2, 3):
+            a = 0
+            while a + seg <= lens[k]:
+                if _oropt(A, S, Wk, slack, k, a, seg):
+                    improved = True
+                a += 1
+    return improved
+
+
+@hot
+def _oropt(A: TeamArrays, S: State, Wk: State, slack: float, k: int, a: int, seg: int) -> bool:
+    """Move route k's segment [a, a + seg) to start at c of the rest (first improvement)."""
+    routes, lens, pre_v = S[2], S[3], S[5]
+    scratch = Wk[2]
+    ln = lens[k]
+    for c in range(ln - seg + 1):
+        for rev in (False, True):
+            if c == a and not rev:
+                continue
+            o = 0
+            for q in range(ln + 1):
+                if o == c:
+                    for e in range(seg):
+                        scratch[o] = routes[k, a + (seg - 1 - e if rev else e)]
+                        o += 1
+                if q < ln and not a <= q < a + seg:
+                    scratch[o] = routes[k, q]
+                    o += 1
+            gain = _eval_from(A, S, Wk, k, min(a, c), scratch, ln) - pre_v[k, ln]
+            if gain > slack:
+                _apply(A, S, Wk, k, scratch, ln)
+                return True
+    return False
+
+
+@hot
+def _strip_dead(S: State) -> None:
+    """Unroute the targets after a route stops counting (worth 0 there; free to go elsewhere)."""
+    routes, lens, pre_ok, where = S[2], S[3], S[6], S[8]
+    for k in range(lens.shape[0]):
+        q = 0
+        while q < lens[k] and pre_ok[k, q + 1]:
+            q += 1
+        for c in range(q, lens[k]):
+            where[routes[k, c]] = -1
+            routes[k, c] = -1
+        lens[k] = q
+
+
+# ------------------------------------------------------------------------------------------
+# Rollout
+# ------------------------------------------------------------------------------------------
+
+
+@nb.njit(cache=True)
+def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, headings: np.ndarray,
+                   step: float) -> np.ndarray:
+    """In-step captures plus the plan's continuation, for every row of ``headings``."""
+    m = A.positions.shape[0]
+    n = A.y.shape[0]
+    out = np.zeros(headings.shape[0])
+    # Targets a vehicle can possibly enter this step, whatever its heading.
+    near = np.empty((m, n), dtype=np.int64)
+    nnear = np.zeros(m, dtype=np.int64)
+    for i in range(m):
+        reach = A.speeds[i] * step
+        for j in range(n):
+            dx = A.positions[i, 0] - A.y[j, 0]
+            dy = A.positions[i, 1] - A.y[j, 1]
+            d = math.sqrt(dx * dx + dy * dy)
+            if d <= reach + A.size[j] + 1e-9 * (1.0 + d):
+                near[i, nnear[i]] = j
+                nnear[i] += 1
+    members, nmem = compact_teams(teams)
+    model = team_tables(A, members, nmem, routes, False)
+    entry = np.full(n, INF)
+    lead = np.full(n, -1, dtype=np.int64)
+    captured = np.zeros(n, dtype=np.bool_)
+    touched = np.empty(n, dtype=np.int64)
+    vel = np.empty((m, 2))
+    reached = np.empty((m, 2))
+    t_end = A.time + step
+    for b in range(headings.shape[0]):
+        for i in range(m):
+            vel[i, 0] = A.speeds[i] * math.cos(headings[b, i])
+            vel[i, 1] = A.speeds[i] * math.sin(headings[b, i])
+            reached[i, 0] = A.positions[i, 0] + vel[i, 0] * step
+            reached[i, 1] = A.positions[i, 1] + vel[i, 1] * step
+        ntouched = 0
+        for i in range(m):
+            for c in range(nnear[i]):
+                j = near[i, c]
+                s = entry_time(A.positions[i, 0], A.positions[i, 1], vel[i, 0], vel[i, 1],
+                               A.y[j, 0], A.y[j, 1], A.size[j])
+                if s > step:
+                    continue
+                if lead[j] < 0:
+                    touched[ntouched] = j
+                    ntouched += 1
+                # Vehicles come in index order: a strict < leaves ties to the one listed first.
+                if s < entry[j]:
+                    entry[j] = s
+                    lead[j] = i
+        # Headings are held through the step whatever is captured, so each target's capture
+        # instant is its earliest entry and the captures do not depend on each other's order.
+        instep = 0.0
+        for c in range(ntouched):
+            j = touched[c]
+            s = entry[j]
+            te = A.time + s
+            captured[j] = True
+            if te > A.mission_time:
+                continue
+            li = lead[j]
+            if m == 1:
+                p = A.single_p_min[j]
+            else:
+                hi = -1
+                hbest = INF
+                hd = 0.0
+                for i in range(m):
+                    if i == li:
+                        continue
+                    dx = A.positions[i, 0] + vel[i, 0] * s - A.y[j, 0]
+                    dy = A.positions[i, 1] + vel[i, 1] * s - A.y[j, 1]
+                    d = math.sqrt(dx * dx + dy * dy)
+                    if d / A.speeds[i] < hbest:
+                        hbest = d / A.speeds[i]
+                        hi = i
+                        hd = d
+                p = probability_at(hd, A.d_star[j, li, hi], A.p_max[j, li, hi],
+                                   A.p_min[j, li, hi], A.decay[j, li, hi])
+            instep += reward_at(te, A.r_max[j], A.deadline[j], A.alpha[j], A.beta[j]) * p
+        cont = 0.0
+        if t_end <= A.mission_time:
+            cont = plan_value_kernel(A, reached, t_end, members, nmem, routes, captured, model)
+        out[b] = instep + cont
+        for c in range(ntouched):
+            j = touched[c]
+            entry[j] = INF
+            lead[j] = -1
+            captured[j] = False
+    return out
