@@ -3,7 +3,8 @@
 Run ``python benchmarks/bench_teamplan.py [--repeat R] [--seeds S]``. For each family and seed
 it forms pair teams at t = 0 and times: a cold `plan_routes` (no warm start), a warm-started one
 (the previous step's plan after the vehicles fly toward it for one time unit, as a CRH step
-would do), and `rollout_values` on B = 8 candidate heading vectors. The first call of each
+would do; "warm-3": the same after also removing three teams' first targets, as captures would),
+and `rollout_values` on B = 8 candidate heading vectors. The first call of each
 kernel (numba compilation or cache load) is not timed. The targets of the issue are printed
 beside the medians; the machine's load shows up directly in the numbers.
 """
@@ -14,6 +15,7 @@ import argparse
 import statistics
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -21,6 +23,7 @@ from crh_opt.families import get_family
 from crh_opt.problem import target_arrays
 from crh_opt.teamplan import (
     TeamArrays,
+    TeamPlan,
     form_teams,
     plan_headings,
     plan_routes,
@@ -31,6 +34,8 @@ from crh_opt.teamplan import (
 TARGETS_MS = {
     ("m10n50", "warm"): 3.0,
     ("m50n200", "warm"): 60.0,
+    ("m10n50", "warm-3"): 3.0,
+    ("m50n200", "warm-3"): 60.0,
     ("m50n200", "cold"): 300.0,
     ("m50n200", "rollout"): 0.2,
 }
@@ -59,6 +64,25 @@ def _advanced(arrays: TeamArrays, headings: np.ndarray, dt: float) -> TeamArrays
     return arrays._replace(positions=arrays.positions + step, time=arrays.time + dt)
 
 
+def _without(arrays: TeamArrays, routes: np.ndarray,
+             drop: np.ndarray) -> tuple[TeamArrays, np.ndarray]:
+    """The problem without targets ``drop`` (as after captures), and the routes re-indexed."""
+    n = arrays.y.shape[0]
+    keep = np.setdiff1d(np.arange(n), drop)
+    new_index = np.full(n, -1)
+    new_index[keep] = np.arange(keep.size)
+    fields = {f: getattr(arrays, f)[keep] for f in ("y", "r_max", "deadline", "alpha", "beta",
+                                                   "size", "d_star", "p_max", "p_min", "decay",
+                                                   "single_p_min")}
+    mapped = np.where(routes >= 0, new_index[np.maximum(routes, 0)], -1)
+    # Close the gaps the dropped targets leave in each route.
+    out = np.full_like(mapped, -1)
+    for k, row in enumerate(mapped):
+        row = row[row >= 0]
+        out[k, : row.size] = row
+    return arrays._replace(**fields), out
+
+
 def main() -> None:
     """Print median times per family and seed."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -75,15 +99,20 @@ def main() -> None:
             cold = plan_routes(arrays, teams)
             moved = _advanced(arrays, plan_headings(arrays, cold), 1.0)
             warm = plan_routes(moved, teams, cold.routes)
+            # Warm start after the first targets of three teams were captured.
+            firsts = np.unique([cold.route(k)[0] for k in range(3) if cold.route(k).size])
+            fewer, fewer_routes = _without(moved, cold.routes, firsts)
+            warm3 = plan_routes(fewer, teams, fewer_routes)
             heads = plan_headings(arrays, cold)
             cands = heads + np.concatenate(
                 [np.zeros((1, heads.size)), rng.normal(0.0, 0.3, (7, heads.size))]
             )
-            rows = [
-                ("cold", lambda a=arrays, t=teams: plan_routes(a, t), cold),
-                ("warm", lambda a=moved, t=teams, r=cold.routes: plan_routes(a, t, r), warm),
-                ("rollout", lambda a=arrays, p=cold, u=cands: rollout_values(
-                    a, p.teams, p.routes, u, 0.5), None),
+            rows: list[tuple[str, Callable[[], object], TeamPlan | None]] = [
+                ("cold", partial(plan_routes, arrays, teams), cold),
+                ("warm", partial(plan_routes, moved, teams, cold.routes), warm),
+                ("warm-3", partial(plan_routes, fewer, teams, fewer_routes), warm3),
+                ("rollout", partial(rollout_values, arrays, cold.teams, cold.routes, cands, 0.5),
+                 None),
             ]
             for case, fn, plan in rows:
                 ms = _median_ms(fn, args.repeat)

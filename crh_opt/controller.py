@@ -42,6 +42,8 @@ class Decision:
         True when the primary solver failed and the fallback solver's result was used.
     status : str
         ``"ok"``, ``"idle"``, or the primary solver's failure reason when it fell back.
+    pose_s : float
+        Wall time spent posing P_k (a team formulation plans its routes there), seconds.
     """
 
     headings: np.ndarray
@@ -50,6 +52,7 @@ class Decision:
     result: SolveResult | None = None
     fallback: bool = False
     status: str = "ok"
+    pose_s: float = 0.0
 
 
 class Policy(Protocol):
@@ -117,8 +120,10 @@ class CRHController(Policy):
     @override
     def decide(self, state: MissionState) -> Decision:
         """Solve P_k at ``state`` (or idle when nothing is there to plan for)."""
+        posing = time.perf_counter()
         problem = build_problem(self.scenario, state, self.formulation, self.commit_range,
                                 previous=self._previous)
+        pose_s = time.perf_counter() - posing
         self._previous = problem if problem is not None else self._previous
         if problem is None:
             return Decision(headings=np.array(state.headings), duration=math.inf, status="idle")
@@ -142,6 +147,7 @@ class CRHController(Policy):
             result=result,
             fallback=fallback,
             status=status,
+            pose_s=pose_s,
         )
 
 

@@ -17,7 +17,7 @@ class ResultError(CrhError):
     """A mission result that breaks its invariants, or a ``crh-result/1`` file that is not one."""
 # Keys that record wall-clock time; they are the only ones allowed to differ between two runs
 # with the same seed, and `to_json(timing=False)` leaves them out.
-TIMING_KEYS = frozenset({"elapsed_s", "solve_time_s", "wall_time_s"})
+TIMING_KEYS = frozenset({"elapsed_s", "solve_time_s", "wall_time_s", "pose_s", "pose_time_s"})
 
 
 @dataclass(frozen=True)
@@ -72,6 +72,7 @@ class StepRecord:
     status: str
     solver: str | None
     fallback: bool = False
+    pose_s: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """Return the step as a JSON object."""
@@ -86,6 +87,7 @@ class StepRecord:
             "objective": self.objective,
             "evaluations": self.evaluations,
             "elapsed_s": self.elapsed_s,
+            "pose_s": self.pose_s,
             "status": self.status,
             "solver": self.solver,
             "fallback": self.fallback,
@@ -244,6 +246,7 @@ class MissionResult:
                 "evaluations": sum(s.evaluations for s in self.steps),
                 "fallbacks": self.fallbacks,
                 "solve_time_s": self.solve_time_s,
+                "pose_time_s": sum(s.pose_s for s in self.steps),
             },
             "steps": [s.to_dict() for s in self.steps],
         }
@@ -351,7 +354,8 @@ def result_from_dict(doc: dict[str, Any], source: str = "result") -> MissionResu
                        horizon=s["horizon"], action_horizon=s["action_horizon"],
                        applied=float(s["applied"]), headings=tuple(s["headings"]),
                        objective=s["objective"], evaluations=int(s["evaluations"]),
-                       elapsed_s=float(s.get("elapsed_s", 0.0)), status=s["status"],
+                       elapsed_s=float(s.get("elapsed_s", 0.0)),
+                       pose_s=float(s.get("pose_s", 0.0)), status=s["status"],
                        solver=s["solver"], fallback=bool(s["fallback"]))
             for s in doc["steps"]
         )

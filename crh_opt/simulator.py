@@ -130,6 +130,7 @@ def _record(index: int, start: float, trigger: str, applied: float, d: Decision)
         objective=None if res is None or not math.isfinite(res.objective) else res.objective,
         evaluations=0 if res is None else res.evaluations,
         elapsed_s=0.0 if res is None else res.elapsed_s,
+        pose_s=d.pose_s,
         status=d.status if res is None or res.ok else res.status,
         solver=None if res is None else res.solver,
         fallback=d.fallback,

@@ -29,19 +29,25 @@ Local search (`plan_routes`)
 ----------------------------
 Construction keeps the warm routes (targets out of range or repeated are dropped), then inserts
 every unrouted target, best first by the ceiling ``R_j(time + min_i (|p_i - y_j| - s_j)^+ /
-V_max)``, at its best-value position over all routes when that adds value. Improvement passes
-then apply, each until none of its moves helps: best insertion of unrouted targets, removal,
-relocation of one target to its best position in any route (its own included), swap of two
-targets (same or different routes), exchange of two routes' tails (2-opt*), and within a route
-2-opt (reverse a segment) and or-opt (move a segment of 2 or 3, either way round). A move is
-taken only if it gains more than a relative 1e-10 of the plan value, so the value never
-decreases (the result is never worse than the warm start or the construction). The search stops
-after a pass without improvement or after ``passes`` passes: it is bounded by work, never by
-wall-clock time, and deterministic. Targets whose ceiling is at most ``tolerance`` are never
-inserted (R is non-increasing, so a visit of such a target is worth at most ``tolerance``);
-warm routes keep them unless removing them helps. Targets after the point where a route stops
-counting are unrouted (they are worth 0 there). Each move re-evaluates only the routes it
-changes, from the first changed position on, using cached per-position states.
+V_i)``, at its best-value position when that adds value. Improvement passes then apply, in
+this order: best insertion of unrouted targets; removal; relocation of one target (anywhere in
+its own route, or into another route); swap of two targets (in one route, or between routes);
+exchange of two routes' tails (2-opt*, whole routes included); and within a route 2-opt
+(reverse a segment) and or-opt (move a segment of 2 or 3, either way round). Moves between
+routes are *granular*: a target goes into another route only at its start, its end or next to
+one of its ``neighbours`` nearest targets; swaps pair a target with those neighbours; a tail
+exchange must link a target to one of its neighbours. A move is taken only if it gains more
+than a relative 1e-10 of the plan value, so the value never decreases (the result is never
+worse than the warm start or the construction). Insertions are screened by the value of the
+inserted visit alone, which bounds the gain up to the capture-offset slack (the visits after
+it start later and R is non-increasing); the screen only skips evaluations, every applied move
+is evaluated exactly. The search stops after a pass without improvement or after ``passes``
+passes: it is bounded by work, never by wall-clock time, and deterministic. Targets whose
+ceiling is at most ``tolerance`` are never inserted (R is non-increasing, so such a visit is
+worth at most ``tolerance``); warm routes keep them unless removing them helps. Targets after
+the point where a route stops counting are unrouted (they are worth 0 there). A move
+re-evaluates only the routes it changes, from the first changed position on, starting from
+cached per-position states (member times and value so far).
 
 Rollout (`rollout_values`)
 --------------------------
@@ -376,7 +382,9 @@ def plan_value(arrays: TeamArrays, teams: np.ndarray, routes: np.ndarray) -> flo
     r = _routes_for(routes, members.shape[0], a.y.shape[0])
     skip = np.zeros(a.y.shape[0], dtype=np.bool_)
     model = kern.team_tables(a, members, nmem, r, False)
-    return float(kern.plan_value_kernel(a, a.positions, a.time, members, nmem, r, skip, model))
+    times = np.empty(members.shape[1])
+    return float(kern.plan_value_kernel(a, a.positions, a.time, members, nmem, r, skip, model,
+                                        times))
 
 
 def _routes_for(routes: ArrayLike | None, k: int, n: int | None = None) -> np.ndarray:

@@ -35,7 +35,9 @@ Model = tuple[np.ndarray, ...]
 # The search's inner functions allocate nothing, so they are compiled without the NRT: numba
 # would otherwise count references to every array of the tuples they pass around, at each call,
 # which costs more than the visits they evaluate.
-hot = nb.njit(cache=True, _nrt=False)
+# (``_nrt`` is numba's switch for that; it is not in its typing stubs, hence the dict.)
+_NO_NRT: dict[str, Any] = {"_nrt": False}
+hot = nb.njit(cache=True, **_NO_NRT)
 
 
 @hot
@@ -228,12 +230,14 @@ def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarr
     return total, True
 
 
-@nb.njit(cache=True)
+@hot
 def plan_value_kernel(A: TeamArrays, pos: np.ndarray, t0: float, members: np.ndarray,
-                      nmem: np.ndarray, routes: np.ndarray, skip: np.ndarray,
-                      model: Model) -> float:
-    """Sum over teams of the route values, every member at ``pos`` available at ``t0``."""
-    times = np.empty(members.shape[1])
+                      nmem: np.ndarray, routes: np.ndarray, skip: np.ndarray, model: Model,
+                      times: np.ndarray) -> float:
+    """Sum over teams of the route values, every member at ``pos`` available at ``t0``.
+
+    ``times`` is a work array of at least ``members.shape[1]`` entries.
+    """
     total = 0.0
     for k in range(members.shape[0]):
         nm = nmem[k]
@@ -603,8 +607,9 @@ def _swap(A: TeamArrays, S: State, Wk: State, slack: float, x: int, y: int) -> b
 
 @hot
 def _swap_pass(A: TeamArrays, S: State, Wk: State, slack: float) -> bool:
-    """Swap each routed target with its routed neighbours and within its route (first
-    improvement).
+    """Swap each routed target with its routed neighbours and within its route.
+
+    First improvement: a swap is applied as soon as it gains more than ``slack``.
     """
     routes, lens, where, nbr = S[2], S[3], S[8], S[10]
     improved = False
@@ -774,6 +779,7 @@ def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, heading
     touched = np.empty(n, dtype=np.int64)
     vel = np.empty((m, 2))
     reached = np.empty((m, 2))
+    times = np.empty(members.shape[1])
     t_end = A.time + step
     for b in range(headings.shape[0]):
         for i in range(m):
@@ -828,7 +834,8 @@ def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, heading
             instep += reward_at(te, A.r_max[j], A.deadline[j], A.alpha[j], A.beta[j]) * p
         cont = 0.0
         if t_end <= A.mission_time:
-            cont = plan_value_kernel(A, reached, t_end, members, nmem, routes, captured, model)
+            cont = plan_value_kernel(A, reached, t_end, members, nmem, routes, captured, model,
+                                     times)
         out[b] = instep + cont
         for c in range(ntouched):
             j = touched[c]

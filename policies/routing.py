@@ -69,11 +69,14 @@ class RoutingPolicy:
     team_size : int
         Vehicles per team (2: pairs by minimum-weight matching; more: greedy grouping).
     solution_limit : int
-        Solutions the local search may find per solve (the work limit of every solve).
+        Solutions the descent to a local optimum may find per solve (its work limit).
+    gls_solutions : int
+        Solutions the metaheuristic may find after that descent (its work limit), spent only on
+        plans made with new information (the first plan, new targets, failures); 0: none.
     first_solution : str
         OR-Tools ``FirstSolutionStrategy`` name.
     metaheuristic : str
-        OR-Tools ``LocalSearchMetaheuristic`` name.
+        OR-Tools ``LocalSearchMetaheuristic`` name of the search after the descent.
     gls_lambda : float
         Guided local search penalty coefficient.
     variants : sequence of float
@@ -100,8 +103,9 @@ class RoutingPolicy:
         scenario: Scenario,
         *,
         team_size: int = 2,
-        solution_limit: int = 2000,
-        first_solution: str = "PATH_CHEAPEST_ARC",
+        solution_limit: int = 1000,
+        gls_solutions: int = 50,
+        first_solution: str = "LOCAL_CHEAPEST_COST_INSERTION",
         metaheuristic: str = "GUIDED_LOCAL_SEARCH",
         gls_lambda: float = 0.1,
         variants: Sequence[float] = (1.0,),
@@ -113,8 +117,8 @@ class RoutingPolicy:
     ) -> None:
         if team_size < 2:
             raise ValueError("team_size must be >= 2")
-        if solution_limit < 1:
-            raise ValueError("solution_limit must be >= 1")
+        if solution_limit < 1 or gls_solutions < 0:
+            raise ValueError("solution_limit must be >= 1 and gls_solutions >= 0")
         if not variants:
             raise ValueError("variants must not be empty")
         if not 0.0 <= margin < 1.0:
@@ -132,6 +136,7 @@ class RoutingPolicy:
         self.scenario = scenario
         self.team_size = int(team_size)
         self.solution_limit = int(solution_limit)
+        self.gls_solutions = int(gls_solutions)
         self.first_solution = first_solution
         self.metaheuristic = metaheuristic
         self.gls_lambda = float(gls_lambda)
@@ -162,6 +167,7 @@ class RoutingPolicy:
         return {
             "team_size": self.team_size,
             "solution_limit": self.solution_limit,
+            "gls_solutions": self.gls_solutions,
             "first_solution": self.first_solution,
             "metaheuristic": self.metaheuristic,
             "gls_lambda": self.gls_lambda,
@@ -198,9 +204,13 @@ class RoutingPolicy:
         replanned = key != self._key
         objective, evaluations, status = math.nan, 0, "ok"
         if replanned:
+            # A capture only removes a target from a plan that was already searched; new
+            # targets, a failure or the first plan are new information worth exploring.
+            explore = (self._key is None or self._key[0] != key[0]
+                       or bool(np.any(state.active & ~np.frombuffer(self._key[1], dtype=bool))))
             self._key = key
             self._teams = self._form_teams(state.positions, alive)
-            plan = self._plan(state, active)
+            plan = self._plan(state, active, explore)
             objective, evaluations = plan["objective"], plan["evaluations"]
             status = plan["status"]
             self._last = plan["info"]
@@ -273,7 +283,7 @@ class RoutingPolicy:
                 p = np.maximum(p, self._table.p_max[cand, a, b])
         return conv, p, float(v.min())
 
-    def _plan(self, state: MissionState, active: np.ndarray) -> dict[str, Any]:
+    def _plan(self, state: MissionState, active: np.ndarray, explore: bool) -> dict[str, Any]:
         """Pose and solve the team orienteering problem; keep the best exactly-scored plan."""
         t0, horizon = float(state.time), float(self.scenario.mission_time)
         teams = self._teams
@@ -299,16 +309,16 @@ class RoutingPolicy:
             local = {int(j): n for n, j in enumerate(cand)}
             warm = [[local[j] for j in r] for r in previous] if self.warm_start else None
             for k in self.variants:
-                routes, status, work = self._solve(ctx, k, warm)
-                statuses.append(status)
+                found, status, work = self._solve(ctx, k, warm, explore)
+                statuses.extend(status)
                 evaluations += work
-                if routes is None:
-                    continue
-                routes = [[int(cand[n]) for n in r] for r in routes]
-                routes = [self._prune(ctx, i, r) for i, r in enumerate(routes)]
-                value = self._score(ctx, routes)
-                if value > best + 1e-9:
-                    best, best_routes, chosen = value, routes, f"k={k:g}"
+                for phase, routes in enumerate(found):
+                    routes = [[int(cand[n]) for n in r] for r in routes]
+                    routes = [self._prune(ctx, i, r) for i, r in enumerate(routes)]
+                    value = self._score(ctx, routes)
+                    if value > best + 1e-9:
+                        best, best_routes = value, routes
+                        chosen = f"k={k:g}" + (f" {self.metaheuristic}" if phase else "")
         self._routes = {team: tuple(r) for team, r in zip(teams, best_routes, strict=True)}
         self._idle_center = {team: state.positions[list(team)].mean(axis=0) for team in teams
                              if not best_routes[teams.index(team)]}
@@ -372,9 +382,13 @@ class RoutingPolicy:
                     break
         return route
 
-    def _solve(self, ctx: _Context, k: float, warm: list[list[int]] | None
-               ) -> tuple[list[list[int]] | None, str, int]:
-        """One OR-Tools solve with secant horizon ``k``; routes in candidate indices."""
+    def _solve(self, ctx: _Context, k: float, warm: list[list[int]] | None, explore: bool
+               ) -> tuple[list[list[list[int]]], list[str], int]:
+        """Solve with secant horizon ``k``: a descent, then (if ``explore``) the metaheuristic.
+
+        Returns the route sets found (candidate indices), the OR-Tools statuses and the number
+        of solutions found.
+        """
         n, nteams = ctx.cand.size, len(ctx.speeds)
         nodes = n + nteams + 1
         end = nodes - 1
@@ -396,8 +410,8 @@ class RoutingPolicy:
                 m[n:n + nteams, :n] = starts
                 callbacks[v] = routing.RegisterTransitMatrix(m.tolist())
             per_team.append(callbacks[v])
-        cap = int(math.floor(TIME_SCALE * ctx.horizon))
-        start_cumul = int(math.ceil(TIME_SCALE * ctx.t0 - 1e-9))
+        cap = math.floor(TIME_SCALE * ctx.horizon)
+        start_cumul = math.ceil(TIME_SCALE * ctx.t0 - 1e-9)
         routing.AddDimensionWithVehicleTransits(per_team, 0, max(cap, start_cumul), False, "time")
         routing.AddDimensionWithVehicleTransits(per_team, 0, max(cap, start_cumul), False, "late")
         tdim, ldim = routing.GetDimensionOrDie("time"), routing.GetDimensionOrDie("late")
@@ -419,19 +433,19 @@ class RoutingPolicy:
         slopes = []
         for c in range(n):
             index = manager.NodeToIndex(c)
-            routing.AddDisjunction([index], int(round(VALUE_SCALE * p[c] * r_e[c])))
+            routing.AddDisjunction([index], _int(VALUE_SCALE * p[c] * r_e[c]))
             if earliest[c] <= dl[c]:
                 s1, s2 = p[c] * before[c], max(p[c] * (late_d[c] - before[c]), 0.0)
-                tdim.SetCumulVarSoftUpperBound(index, int(round(TIME_SCALE * earliest[c])),
-                                               int(round(unit * s1)))
+                tdim.SetCumulVarSoftUpperBound(index, _int(TIME_SCALE * earliest[c]),
+                                               _int(unit * s1))
                 if s2 > 0.0:
-                    ldim.SetCumulVarSoftUpperBound(index, int(round(TIME_SCALE * dl[c])),
-                                                   int(round(unit * s2)))
+                    ldim.SetCumulVarSoftUpperBound(index, _int(TIME_SCALE * dl[c]),
+                                                   _int(unit * s2))
                 slopes.append(s1)
             else:
                 s1 = p[c] * late_e[c]
-                tdim.SetCumulVarSoftUpperBound(index, int(round(TIME_SCALE * earliest[c])),
-                                               int(round(unit * s1)))
+                tdim.SetCumulVarSoftUpperBound(index, _int(TIME_SCALE * earliest[c]),
+                                               _int(unit * s1))
                 slopes.append(s1)
         arc = self.arc_weight * float(np.mean(slopes)) * unit
         if arc > 0.0:
@@ -443,17 +457,8 @@ class RoutingPolicy:
                 routing.SetArcCostEvaluatorOfVehicle(routing.RegisterTransitMatrix(m.tolist()),
                                                      team)
 
-        params = pywrapcp.DefaultRoutingSearchParameters()
-        params.first_solution_strategy = self._first
-        params.local_search_metaheuristic = self._meta
-        params.guided_local_search_lambda_coefficient = self.gls_lambda
-        params.solution_limit = self.solution_limit
-        # The LNS sub-searches are bounded by wall time by default; make that bound unreachable
-        # so that only the solution limit (work) stops a search.
-        params.lns_time_limit.seconds = 10**6
-        if self.neighbors and n > self.neighbors:
-            params.ls_operator_neighbors_ratio = self.neighbors / n
-            params.ls_operator_min_neighbors = self.neighbors
+        params = self._params(routing_enums_pb2.LocalSearchMetaheuristic.GREEDY_DESCENT,
+                              self.solution_limit, n)
         solution = None
         if warm is not None and any(warm):
             initial = routing.ReadAssignmentFromRoutes(
@@ -462,20 +467,35 @@ class RoutingPolicy:
                 solution = routing.SolveFromAssignmentWithParameters(initial, params)
         if solution is None:
             solution = routing.SolveWithParameters(params)
-        status = routing_enums_pb2.RoutingSearchStatus.Value.Name(routing.status())
+        statuses = [routing_enums_pb2.RoutingSearchStatus.Value.Name(routing.status())]
         work = int(routing.solver().Solutions())
         if solution is None:
-            return None, status, work
-        routes: list[list[int]] = []
-        for team in range(nteams):
-            index, route = routing.Start(team), []
-            while True:
-                index = solution.Value(routing.NextVar(index))
-                if routing.IsEnd(index):
-                    break
-                route.append(manager.IndexToNode(index))
-            routes.append(route)
-        return routes, status, work
+            return [], statuses, work
+        found = [_read_routes(routing, manager, solution, nteams)]
+        if explore and self.gls_solutions > 0:
+            # Escape the local optimum from there, within the metaheuristic's own work limit.
+            params = self._params(self._meta, self.gls_solutions, n)
+            better = routing.SolveFromAssignmentWithParameters(solution, params)
+            statuses.append(routing_enums_pb2.RoutingSearchStatus.Value.Name(routing.status()))
+            work += int(routing.solver().Solutions())
+            if better is not None:
+                found.append(_read_routes(routing, manager, better, nteams))
+        return found, statuses, work
+
+    def _params(self, metaheuristic: int, limit: int, n: int) -> Any:
+        """Search parameters: first-solution strategy, ``metaheuristic``, ``limit`` solutions."""
+        params = pywrapcp.DefaultRoutingSearchParameters()
+        params.first_solution_strategy = self._first
+        params.local_search_metaheuristic = metaheuristic
+        params.guided_local_search_lambda_coefficient = self.gls_lambda
+        params.solution_limit = limit
+        # The LNS sub-searches are bounded by wall time by default; make that bound unreachable
+        # so that only the solution limit (work) stops a search.
+        params.lns_time_limit.seconds = 10**6
+        if self.neighbors and n > self.neighbors:
+            params.ls_operator_neighbors_ratio = self.neighbors / n
+            params.ls_operator_min_neighbors = self.neighbors
+        return params
 
     # -- flying --------------------------------------------------------------------------------
     def _fly(self, state: MissionState, team: Team, j: int, headings: np.ndarray) -> float:
@@ -567,10 +587,11 @@ def _group(loose: list[int], positions: np.ndarray, size: int
             for a in loose:
                 graph.add_edge(-1, a, weight=0.0)
         pairs = sorted(tuple(sorted(e)) for e in nx.min_weight_matching(graph))
-        teams = [(int(a), int(b)) for a, b in pairs if a >= 0]
+        teams: list[Team] = [(int(a), int(b)) for a, b in pairs if a >= 0]
         rest = [int(b) for a, b in pairs if a < 0]
         return teams, rest
-    teams, left = [], list(loose)
+    left = list(loose)
+    teams = []
     while len(left) >= size:
         pts = positions[left]
         seed = left[int(np.argmax(np.hypot(*(pts - pts.mean(axis=0)).T)))]
@@ -598,3 +619,21 @@ def _chord(pos: np.ndarray, center: np.ndarray, radius: float, length: float) ->
     if cos <= -1.0:
         return to_center + math.pi
     return to_center + math.acos(cos)
+
+
+def _read_routes(routing: Any, manager: Any, solution: Any, nteams: int) -> list[list[int]]:
+    """The node sequence of each routing vehicle in ``solution`` (starts and ends left out)."""
+    routes: list[list[int]] = []
+    for team in range(nteams):
+        index, route = routing.Start(team), []
+        while True:
+            index = solution.Value(routing.NextVar(index))
+            if routing.IsEnd(index):
+                break
+            route.append(manager.IndexToNode(index))
+        routes.append(route)
+    return routes
+
+
+def _int(x: float) -> int:
+    return int(np.rint(x))

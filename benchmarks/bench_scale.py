@@ -1,0 +1,393 @@
+"""Team scale: CRH formulations against the estimate-and-plan baselines, and P_k time against M x N.
+
+Writes ``reports/scale.md``, ``reports/scale.json`` and ``reports/scale.png`` (log-log P_k time
+against M x N, and reward relative to the best baseline per family). Every target of the
+team-scale issue is printed with the figure measured, met or not.
+
+Procedure (docs/benchmarks.md): quality runs as a resumable sweep (``reports/sweeps/scale.jsonl``,
+keyed by code version, on a local Dask cluster); timings run afterwards in this process, one
+mission at a time, so that the two workers of the sweep do not load them. Run it as::
+
+    python benchmarks/bench_scale.py            # full: 30 missions per family (5 at m50n200)
+    python benchmarks/bench_scale.py --quick    # a smoke run: 3 missions per family
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import crh_opt
+from crh_opt.controller import CRHController
+from crh_opt.families import get_family
+from crh_opt.fileio import atomic_write_text
+from crh_opt.formulations import get_formulation
+from crh_opt.solving import make_solver
+from crh_opt.sweep import code_version, expand, read_rows, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+BASELINES = ("routing", "assignment")
+# family -> (missions, CRH formulations to run, baselines, bound for 2-vehicle families)
+QUALITY: dict[str, tuple[int, tuple[str, ...], tuple[str, ...], str | None]] = {
+    "m2n1": (30, ("team", "recommended"), BASELINES, "exhaustive"),
+    "m2n8": (30, ("team", "recommended"), BASELINES, "exhaustive"),
+    "m2n12": (30, ("team",), BASELINES, "exhaustive"),
+    "m4n16": (30, ("team",), BASELINES, None),
+    "m4n16-emerging-failures": (30, ("team",), BASELINES, None),
+    "m10n50": (30, ("team",), BASELINES, None),
+    "m10n50-emerging-failures": (30, ("team",), BASELINES, None),
+    "m50n200": (5, ("team",), ("routing",), None),
+    "m50n200-emerging-failures": (5, ("team",), ("routing",), None),
+}
+# Sizes for the P_k timing: (family, missions timed).
+TIMING = (("m2n4", 5), ("m4n16", 3), ("m10n50", 3), ("m50n200", 1))
+
+
+def quality(quick: bool, workers: int, out: Path) -> list[dict[str, Any]]:
+    """Run (or resume) the quality sweep and return its rows for this code version."""
+    tasks = []
+    for fam, (n, forms, bases, bound) in QUALITY.items():
+        seeds = range(3 if quick else n)
+        tasks += expand([fam], seeds, formulations=list(forms), policies=["crh"], bound=bound)
+        tasks += expand([fam], seeds, formulations=["paper"], policies=list(bases), bound=None)
+    run_sweep(tasks, out, workers=workers, progress=sys.stderr.isatty())
+    version = code_version()
+    keys = {t.key(version) for t in tasks}
+    return [r for r in read_rows(out) if r.get("key") in keys]
+
+
+def _label(row: dict[str, Any]) -> str:
+    return row["formulation"] if row["policy"] == "crh" else row["policy"]
+
+
+def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per family: each method's mean reward, its ratio to the best baseline, worst mission."""
+    by: dict[str, dict[str, dict[int, dict[str, Any]]]] = defaultdict(lambda: defaultdict(dict))
+    for r in rows:
+        by[r["family"]][_label(r)][r["seed"]] = r
+    out = []
+    for fam in QUALITY:
+        methods = by.get(fam)
+        if not methods:
+            continue
+        bases = [b for b in BASELINES if b in methods]
+        best = max(bases, key=lambda b: statistics.fmean(r["reward"] for r in
+                                                         methods[b].values()))
+        base_mean = statistics.fmean(r["reward"] for r in methods[best].values())
+        worst_seed = min(methods[best], key=lambda s: methods[best][s]["reward"])
+        for name, runs in methods.items():
+            seeds = sorted(runs)
+            rewards = [runs[s]["reward"] for s in seeds]
+            bounds = [runs[s].get("reward_ratio") for s in seeds]
+            paired = [runs[s]["reward"] / methods[best][s]["reward"] for s in seeds
+                      if s in methods[best] and methods[best][s]["reward"] > 0]
+            out.append({
+                "family": fam, "method": name, "missions": len(seeds),
+                "mean_reward": statistics.fmean(rewards),
+                "ratio_to_best_baseline_mean": statistics.fmean(rewards) / base_mean,
+                "best_baseline": best,
+                "on_baseline_worst_mission": (runs[worst_seed]["reward"]
+                                              / methods[best][worst_seed]["reward"]
+                                              if worst_seed in runs else None),
+                "paired_ratio_min": min(paired) if paired else None,
+                "wins_vs_best_baseline": sum(x > 1 + 1e-9 for x in paired),
+                "bound_ratio_min": min((b for b in bounds if b is not None), default=None),
+                "bound_ratio_mean": (statistics.fmean(b for b in bounds if b is not None)
+                                     if any(b is not None for b in bounds) else None),
+                "mission_wall_s_median": statistics.median(runs[s]["wall_time_s"]
+                                                           for s in seeds),
+                "fallbacks": sum(runs[s].get("fallbacks", 0) for s in seeds),
+            })
+    return out
+
+
+class _Timed:
+    """Wraps a controller and records the wall time of each P_k (posing plus solving)."""
+
+    def __init__(self, inner: CRHController) -> None:
+        self.inner, self.name, self.times = inner, inner.name, []
+
+    def decide(self, state: Any) -> Any:
+        started = time.perf_counter()
+        decision = self.inner.decide(state)
+        if decision.problem is not None:
+            self.times.append(time.perf_counter() - started)
+        return decision
+
+
+def pk_times(form: str, solver: str | None, fam: str, missions: int,
+             solver_options: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Median P_k wall time (pose + solve) of one formulation and solver along real missions."""
+    from crh_opt.simulator import run_mission
+
+    times, walls = [], []
+    formulation = get_formulation(form)
+    for seed in range(missions):
+        sc = get_family(fam).generate(seed)
+        ctl = _Timed(CRHController(sc, make_solver(solver or formulation.default_solver,
+                                                   solver_options), formulation))
+        started = time.perf_counter()
+        run_mission(sc, ctl)
+        walls.append(time.perf_counter() - started)
+        times += ctl.times
+    m, n = len(sc.vehicles), len(sc.targets)
+    return {"formulation": form, "solver": solver or formulation.default_solver,
+            "solver_options": solver_options or {}, "family": fam, "M": m, "N": n, "MxN": m * n,
+            "problems": len(times), "median_ms": 1000 * statistics.median(times),
+            "p90_ms": 1000 * float(np.percentile(times, 90)),
+            "mission_wall_s_median": statistics.median(walls)}
+
+
+def peak_memory_mb(fam: str, seed: int = 0) -> float:
+    """Peak resident memory of one team mission in a fresh process (MB)."""
+    code = ("import resource, crh_opt\nfrom crh_opt.families import get_family\n"
+            f"crh_opt.simulate(get_family({fam!r}).generate({seed}), formulation='team')\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, timeout=3600)
+    return int(proc.stdout.split()[-1]) / 1024.0
+
+
+def solver_check(quick: bool) -> list[dict[str, Any]]:
+    """The default solver of each formulation against stronger settings, on mission reward."""
+    variants = {
+        "team": [("rollout", {}), ("rollout", {"candidates": 8, "passes": 4})],
+        "recommended": [("grid", {}), ("grid", {"resolution": 180}), ("multistart", {})],
+    }
+    fams = {"team": ["m2n8", "m4n16", "m10n50"], "recommended": ["m2n8"]}
+    out = []
+    for form, solvers in variants.items():
+        for fam in fams[form]:
+            seeds = range(2 if quick else 10)
+            means = []
+            for solver, opts in solvers:
+                rewards = [crh_opt.simulate(get_family(fam).generate(s), solver=solver,
+                                            solver_options=opts, formulation=form,
+                                            seed=s).total_reward for s in seeds]
+                means.append((solver, opts, statistics.fmean(rewards)))
+            best = max(v for _, _, v in means)
+            for solver, opts, v in means:
+                out.append({"formulation": form, "family": fam, "solver": solver,
+                            "options": opts, "missions": len(seeds), "mean_reward": v,
+                            "loss_vs_best": 1.0 - v / best if best > 0 else 0.0})
+    return out
+
+
+def fit_exponent(rows: list[dict[str, Any]]) -> float | None:
+    """Least-squares slope of log P_k time against log M x N."""
+    if len(rows) < 2:
+        return None
+    x = np.log([r["MxN"] for r in rows])
+    y = np.log([r["median_ms"] for r in rows])
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def plot(timing: list[dict[str, Any]], summary: list[dict[str, Any]], path: Path) -> None:
+    """Log-log P_k time against M x N, and reward relative to the best baseline per family."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for r in timing:
+        groups[f"{r['formulation']} / {r['solver']}"].append(r)
+    for label, rs in groups.items():
+        rs = sorted(rs, key=lambda r: r["MxN"])
+        ax1.loglog([r["MxN"] for r in rs], [r["median_ms"] for r in rs], "o-", label=label)
+    ax1.set_xlabel("M x N")
+    ax1.set_ylabel("median P_k time (ms)")
+    ax1.set_title("P_k time (pose + solve), one core")
+    ax1.grid(True, which="both", alpha=0.3)
+    ax1.legend(fontsize=8)
+    fams = [f for f in QUALITY if any(s["family"] == f for s in summary)]
+    methods = sorted({s["method"] for s in summary})
+    width = 0.8 / max(len(methods), 1)
+    for k, meth in enumerate(methods):
+        vals = [next((s["ratio_to_best_baseline_mean"] for s in summary
+                      if s["family"] == f and s["method"] == meth), math.nan) for f in fams]
+        ax2.bar(np.arange(len(fams)) + k * width, vals, width, label=meth)
+    ax2.axhline(1.0, color="k", lw=0.8)
+    ax2.set_xticks(np.arange(len(fams)) + 0.4 - width / 2)
+    ax2.set_xticklabels(fams, rotation=30, ha="right", fontsize=8)
+    ax2.set_ylabel("mean reward / best baseline's mean")
+    ax2.set_title("Reward against the best baseline")
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def targets(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
+            solvers: list[dict[str, Any]], memory: float | None) -> list[tuple[str, str, bool]]:
+    """Each target of the issue: (what, measured, met)."""
+    out = []
+
+    def get(fam: str, meth: str) -> dict[str, Any] | None:
+        return next((s for s in summary if s["family"] == fam and s["method"] == meth), None)
+
+    for fam in ("m4n16", "m10n50", "m50n200"):
+        s = get(fam, "team")
+        if s:
+            worst = s["on_baseline_worst_mission"]
+            out.append((f"{fam}: team mean >= 1.00x best baseline ({s['best_baseline']})",
+                        f"{s['ratio_to_best_baseline_mean']:.3f} over {s['missions']}",
+                        s["ratio_to_best_baseline_mean"] >= 1.0))
+            out.append((f"{fam}: team >= 0.97x on the baseline's worst mission",
+                        "-" if worst is None else f"{worst:.3f}",
+                        worst is not None and worst >= 0.97))
+    for fam in ("m4n16-emerging-failures", "m10n50-emerging-failures",
+                "m50n200-emerging-failures"):
+        s = get(fam, "team")
+        if s:
+            out.append((f"{fam}: team mean >= 1.10x best baseline ({s['best_baseline']})",
+                        f"{s['ratio_to_best_baseline_mean']:.3f}",
+                        s["ratio_to_best_baseline_mean"] >= 1.10))
+    for fam in ("m2n1", "m2n8", "m2n12"):
+        s = get(fam, "team")
+        if s and s["bound_ratio_min"] is not None:
+            out.append((f"{fam}: team >= 0.98 of the exhaustive bound on every mission",
+                        f"worst {s['bound_ratio_min']:.3f}, mean {s['bound_ratio_mean']:.3f}",
+                        s["bound_ratio_min"] >= 0.98))
+    worst_loss: dict[tuple[str, str], float] = {}
+    for r in solvers:
+        key = (r["formulation"], r["family"])
+        default = get_formulation(r["formulation"]).default_solver
+        if r["solver"] == default and not r["options"]:
+            worst_loss[key] = r["loss_vs_best"]
+    for (form, fam), loss in worst_loss.items():
+        out.append((f"{form} on {fam}: default solver loses <= 0.5 % to the best solver",
+                    f"{100 * loss:.2f} %", loss <= 0.005))
+
+    def tm(form: str, fam: str) -> dict[str, Any] | None:
+        return next((t for t in timing if t["formulation"] == form and t["family"] == fam
+                     and not t["solver_options"]), None)
+
+    for form, fam, limit in (("recommended", "m2n4", 2.0), ("team", "m2n4", 2.0),
+                             ("team", "m10n50", 20.0), ("team", "m50n200", 200.0)):
+        t = tm(form, fam)
+        if t:
+            out.append((f"{form} median P_k at {fam} <= {limit:g} ms", f"{t['median_ms']:.2f} ms",
+                        t["median_ms"] <= limit))
+    for fam, limit in (("m10n50", 30.0), ("m50n200", 600.0)):
+        t = tm("team", fam)
+        if t:
+            out.append((f"team: whole {fam} mission <= {limit:g} s",
+                        f"{t['mission_wall_s_median']:.1f} s", t["mission_wall_s_median"] <= limit))
+    exp = fit_exponent([t for t in timing if t["formulation"] == "team"])
+    if exp is not None:
+        out.append(("team: fitted exponent of P_k time against M x N <= 1.3", f"{exp:.2f}",
+                    exp <= 1.3))
+    if memory is not None:
+        out.append(("peak memory of an m50n200 team mission <= 1 GB", f"{memory:.0f} MB",
+                    memory <= 1024))
+    return out
+
+
+def markdown(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
+             solvers: list[dict[str, Any]], checks: list[tuple[str, str, bool]],
+             command: str) -> str:
+    """The report."""
+    f = lambda v, d=3: "-" if v is None else f"{v:.{d}f}"  # noqa: E731
+    lines = [
+        "# Team scale: CRH against estimate-and-plan",
+        "",
+        f"Command: `{command}`  ",
+        f"Code version {code_version()}, {platform.processor() or platform.machine()}, "
+        f"Python {platform.python_version()}.",
+        "",
+        "Families: `Family(vehicles=M, targets=N, area=20*sqrt(N/4), mission_time=400)` and the "
+        "2-vehicle families of the formulation study; `-emerging-failures`: N/4 targets appear "
+        "in [5, 100], max(1, M/4) vehicles fail in [10, 100]. Baselines: `routing` (pairs, "
+        "team orienteering with decaying rewards by OR-Tools routing, re-planned at events) "
+        "and `assignment` (the step model's best sequence, re-planned at events). Rewards "
+        "are expected rewards from the exact simulator.",
+        "",
+        "## Targets",
+        "",
+        "| target | measured | met |",
+        "|---|---|---|",
+        *[f"| {what} | {val} | {'yes' if ok else '**no**'} |" for what, val, ok in checks],
+        "",
+        "## Reward per family",
+        "",
+        "| family | method | missions | mean reward | / best baseline (mean) | on its worst "
+        "mission | worst paired | wins | / ES bound (worst, mean) | median mission s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for s in summary:
+        lines.append(
+            f"| {s['family']} | {s['method']} | {s['missions']} | {s['mean_reward']:.1f} | "
+            f"{f(s['ratio_to_best_baseline_mean'])} ({s['best_baseline']}) | "
+            f"{f(s['on_baseline_worst_mission'])} | {f(s['paired_ratio_min'])} | "
+            f"{s['wins_vs_best_baseline']}/{s['missions']} | "
+            f"{f(s['bound_ratio_min'])}, {f(s['bound_ratio_mean'])} | "
+            f"{s['mission_wall_s_median']:.2f} |")
+    lines += ["", "## P_k time (pose + solve, one process, along real missions)", "",
+              "| formulation | solver | family | M x N | P_k | median ms | p90 ms | "
+              "median mission s |", "|---|---|---|---|---|---|---|---|"]
+    for t in timing:
+        lines.append(f"| {t['formulation']} | {t['solver']} | {t['family']} | {t['MxN']} | "
+                     f"{t['problems']} | {t['median_ms']:.3f} | {t['p90_ms']:.3f} | "
+                     f"{t['mission_wall_s_median']:.2f} |")
+    lines += ["", "## Default solver against stronger settings", "",
+              "| formulation | family | solver | options | missions | mean reward | loss vs best |",
+              "|---|---|---|---|---|---|---|"]
+    for r in solvers:
+        opts = ", ".join(f"{k}={v}" for k, v in r["options"].items()) or "default"
+        lines.append(f"| {r['formulation']} | {r['family']} | {r['solver']} | {opts} | "
+                     f"{r['missions']} | {r['mean_reward']:.2f} | "
+                     f"{100 * r['loss_vs_best']:.2f} % |")
+    lines += ["", "![P_k time and reward](scale.png)", ""]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and write the report."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="3 missions per family")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", default=str(ROOT / "reports" / "scale"))
+    parser.add_argument("--sweep", default=str(ROOT / "reports" / "sweeps" / "scale.jsonl"))
+    parser.add_argument("--no-memory", action="store_true")
+    args = parser.parse_args(argv)
+    command = "python benchmarks/bench_scale.py " + " ".join(sys.argv[1:])
+    Path(args.sweep).parent.mkdir(parents=True, exist_ok=True)
+    rows = quality(args.quick, args.workers, Path(args.sweep))
+    summary = summarise(rows)
+    timing = [pk_times("recommended", None, "m2n4", 5)]
+    for fam, n in TIMING:
+        timing.append(pk_times("team", None, fam, n))
+    timing.append(pk_times("paper", None, "m2n4", 5))
+    solvers = solver_check(args.quick)
+    memory = None if args.no_memory else peak_memory_mb("m50n200")
+    checks = targets(summary, timing, solvers, memory)
+    for what, val, ok in checks:
+        print(f"{'MET    ' if ok else 'NOT MET'} {what}: {val}")
+    out = Path(args.out)
+    doc = {"command": command, "code_version": code_version(), "summary": summary,
+           "timing": timing, "solvers": solvers, "peak_memory_mb": memory,
+           "targets": [{"target": w, "measured": v, "met": ok} for w, v, ok in checks],
+           "resource_maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1) + "\n")
+    atomic_write_text(out.with_suffix(".md"), markdown(summary, timing, solvers, checks, command))
+    plot(timing, summary, out.with_suffix(".png"))
+    print(f"wrote {out}.md, .json, .png")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
