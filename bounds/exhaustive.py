@@ -22,8 +22,10 @@ Pruning is exact (a relative slack of 1e-9 guards floating point), so it never c
 result; the tests check it against plain enumeration (``prune=False``).
 
 Emerging targets (``appears_at > 0``) are not in the paper's bound and not in this one; the status
-names them. A time limit stops either search; the status then says which one did not finish, and
-its result is null rather than a guess.
+names them. Both searches share a work budget, ``max_nodes`` generated nodes: one that cannot
+finish within it stops (status ``node_limit``) at the same point on every run, and its result is
+null rather than a guess. An opt-in wall-clock ``time_limit`` can stop them too; the status then
+starts ``time_limit`` and says the result is not reproducible.
 """
 
 from __future__ import annotations
@@ -41,6 +43,16 @@ from bounds.result import BoundResult, with_model_status
 from bounds.timebound import completion_time_lower_bound
 
 CHECK_EVERY = 256
+
+
+def _stopped(stop: int, opts: ExhaustiveOptions, search: str) -> str:
+    """Status prefix for a ``search`` that stopped with kernel status ``stop``."""
+    from bounds.kernels.branch_and_bound import DEADLINE
+
+    if stop == DEADLINE:
+        return (f"time_limit: {search} stopped after {opts.time_limit:g} s (wall clock: not "
+                f"reproducible)")
+    return f"node_limit: {search} stopped at max_nodes = {opts.max_nodes}"
 
 
 def sequence_count(num_targets: int, num_vehicles: int) -> int:
@@ -91,7 +103,7 @@ def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
     model : StepModel
         The model (targets present at t0).
     options : ExhaustiveOptions, optional
-        Time limit, size limit, pruning.
+        Work limit (and opt-in time limit), size limit, pruning.
     shared : dict, optional
         Cache shared between methods on the same model (the feasible sequence).
 
@@ -121,13 +133,15 @@ def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
             with_model_status(f"too_large: {n} targets exceed max_targets = {opts.max_targets} "
                               f"(10^{log_count:.1f} sequences); use assignment or lp", model),
             time.perf_counter() - started, 0, time_lower_bound=time_lb, info=info)
-    deadline = started + opts.time_limit
-    feas = shared_feasible(model, opts.feasible_time, shared)
+    deadline = math.inf if opts.time_limit is None else started + opts.time_limit
+    feas = shared_feasible(model, opts.feasible_time, shared, opts.feasible_moves)
     info["incumbent_s"] = feas.elapsed_s
+    if feas.limit == "time_limit":
+        info["incumbent_not_reproducible"] = True
     arrays = model.kernel_arrays()
     best, seq, leaves, nodes, stop = K.search(
         arrays, 0, opts.prune, 2 if opts.prune else 0, feas.value, feas.kernel_sequence,
-        deadline, CHECK_EVERY)
+        deadline, CHECK_EVERY, opts.max_nodes)
     reward_s = time.perf_counter() - started
     info.update(reward_search_s=reward_s, reward_nodes=int(nodes), reward_sequences=int(leaves))
     pairs = model.pairs
@@ -139,21 +153,24 @@ def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
     min_time = None
     evaluations = int(leaves)
     if stop:
-        status = (f"time_limit: the reward search stopped after {opts.time_limit:g} s; "
-                  f"feasible_value is the best sequence found, not a bound")
+        status = (f"{_stopped(stop, opts, 'the reward search')}; feasible_value is the best "
+                  f"sequence found, not a bound")
     elif opts.min_time:
         t_seq = feas.earliest_sequence
         t_inc = math.inf if feas.earliest_completion is None else feas.earliest_completion
         if visits[-1].time < t_inc:
             t_seq, t_inc = np.array(seq, dtype=np.int64), visits[-1].time
+        # The budget is shared: the time search gets what the reward search left (at least one
+        # node, since 0 would mean no limit).
+        left = max(opts.max_nodes - int(nodes), 1)
         key, _tseq, tleaves, tnodes, tstop = K.search(
-            arrays, 1, opts.prune, 0, -t_inc, t_seq, deadline, CHECK_EVERY)
+            arrays, 1, opts.prune, 0, -t_inc, t_seq, deadline, CHECK_EVERY, left)
         evaluations += int(tleaves)
         info.update(time_search_s=time.perf_counter() - started - reward_s,
                     time_nodes=int(tnodes), time_sequences=int(tleaves))
         if tstop:
-            status = (f"time_limit: the reward bound is exact, but the minimum-completion-time "
-                      f"search stopped at {opts.time_limit:g} s")
+            status = (f"{_stopped(tstop, opts, 'the minimum-completion-time search')}; the "
+                      f"reward bound is exact")
         else:
             min_time = float(-key)
     return BoundResult(

@@ -6,14 +6,20 @@ tight the bound is (``gap = bound / feasible - 1``; the optimum lies in between)
 Heuristic (compiled, `bounds.kernels.heuristics`): three greedy constructions (largest reward now;
 earliest capture; largest reward per unit of time), each improved by relocation local search (move
 one target to another position, re-choosing each later visit's lead and helper greedily, accept any
-improvement, until none helps or the time budget ends). The best sequence found is replayed with
+improvement, until none helps or the work budget of relocation moves ends). The best sequence
+found is replayed with
 `bounds.model.StepModel.replay`. OR-Tools routing was not used: its objectives are additive arc
 costs, while the step model's value depends on the absolute visit times and the helper's position,
 which only a direct evaluation of the sequence captures.
+
+The budget is work (``max_moves``), never wall-clock time by default, so the same model gives the
+same sequence on any machine under any load. A ``time_limit`` can be added; when it is what
+stopped the search, `Feasible.limit` is ``"time_limit"`` and the result is not reproducible.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -21,8 +27,13 @@ from typing import Any
 import numpy as np
 
 from bounds.model import StepModel, Visit
+from bounds.options import FEASIBLE_MOVES
 
 RULES = ("reward", "earliest", "rate")
+
+# Relocation moves for all three starts together (the default budget; its choice is explained
+# at `bounds.options.FEASIBLE_MOVES`).
+MAX_MOVES = FEASIBLE_MOVES
 
 
 @dataclass(frozen=True)
@@ -51,7 +62,10 @@ class Feasible:
     start : str
         Which greedy rule the best sequence started from.
     stopped : bool
-        True if the local search stopped at the time budget rather than at a local optimum.
+        True if the local search stopped at a budget rather than at a local optimum.
+    limit : str
+        What stopped it: ``"none"`` (a local optimum), ``"max_moves"`` (the work budget:
+        reproducible) or ``"time_limit"`` (the opt-in wall-clock budget: not reproducible).
     """
 
     value: float
@@ -64,17 +78,22 @@ class Feasible:
     moves: int
     start: str
     stopped: bool
+    limit: str = "none"
 
 
-def feasible_sequence(model: StepModel, time_limit: float = 2.0) -> Feasible:
-    """Build a good feasible sequence within ``time_limit`` seconds (module docstring).
+def feasible_sequence(model: StepModel, time_limit: float | None = None,
+                      max_moves: int = MAX_MOVES) -> Feasible:
+    """Build a good feasible sequence within ``max_moves`` relocation moves (module docstring).
 
     Parameters
     ----------
     model : StepModel
         The model.
-    time_limit : float
-        Budget for the local search, seconds (the greedy constructions always run).
+    time_limit : float, optional
+        Wall-clock budget for the local search, seconds, on top of ``max_moves`` (the greedy
+        constructions always run). None (the default) keeps the result reproducible.
+    max_moves : int
+        Relocation moves for the three local searches together (0: until a local optimum).
 
     Returns
     -------
@@ -82,6 +101,7 @@ def feasible_sequence(model: StepModel, time_limit: float = 2.0) -> Feasible:
         The best sequence found.
     """
     from bounds import kernels as K
+    from bounds.kernels.heuristics import DEADLINE, MOVE_LIMIT
 
     K.warm_up()
     started = time.perf_counter()
@@ -90,7 +110,7 @@ def feasible_sequence(model: StepModel, time_limit: float = 2.0) -> Feasible:
     if n == 0:
         return Feasible(0.0, None, (), empty, None, empty, 0.0, 0, "none", False)
     arrays = model.kernel_arrays()
-    deadline = started + time_limit
+    deadline = math.inf if time_limit is None else started + time_limit
     starts = []
     for rule in range(len(RULES)):
         seq = K.greedy(arrays, rule)
@@ -99,15 +119,23 @@ def feasible_sequence(model: StepModel, time_limit: float = 2.0) -> Feasible:
     earliest = min(starts, key=lambda s: s[1])
     best = max(starts, key=lambda s: s[0])
     moves = 0
-    stopped = False
-    # Improve the best start first: if the budget runs out, it is the one that mattered.
+    limit = "none"
+    # Improve the best start first: if the budget runs out, it is the one that mattered. The
+    # sort is stable, so ties keep the rule order and the result stays deterministic.
     for _value, _t, rule, seq in sorted(starts, key=lambda s: -s[0]):
-        if time.perf_counter() >= deadline:
-            stopped = True
+        left = max_moves - moves if max_moves > 0 else 0
+        if max_moves > 0 and left <= 0:
+            limit = "max_moves"
             break
-        new_seq, new_value, tried, hit = K.improve(arrays, seq, deadline)
+        if time_limit is not None and time.perf_counter() >= deadline:
+            limit = "time_limit"
+            break
+        new_seq, new_value, tried, stop = K.improve(arrays, seq, deadline, left)
         moves += int(tried)
-        stopped = stopped or bool(hit)
+        if stop == DEADLINE:
+            limit = "time_limit"
+        elif stop == MOVE_LIMIT and limit == "none":
+            limit = "max_moves"
         new_value, t_end = K.sequence_value(arrays, new_seq)
         if new_value > best[0]:
             best = (float(new_value), float(t_end), rule, new_seq)
@@ -126,21 +154,25 @@ def feasible_sequence(model: StepModel, time_limit: float = 2.0) -> Feasible:
         elapsed_s=time.perf_counter() - started,
         moves=moves,
         start=RULES[best[2]],
-        stopped=stopped,
+        stopped=limit != "none",
+        limit=limit,
     )
 
 
-def shared_feasible(model: StepModel, time_limit: float, shared: dict[str, Any]) -> Feasible:
+def shared_feasible(model: StepModel, time_limit: float | None, shared: dict[str, Any],
+                    max_moves: int = MAX_MOVES) -> Feasible:
     """`feasible_sequence`, computed once per model and kept in ``shared["feasible"]``.
 
     Parameters
     ----------
     model : StepModel
         The model.
-    time_limit : float
-        Budget if it has to be computed.
+    time_limit : float, optional
+        Opt-in wall-clock budget if it has to be computed (None: work only).
     shared : dict
         Cache shared by the methods run on the same model.
+    max_moves : int
+        Work budget if it has to be computed.
 
     Returns
     -------
@@ -150,6 +182,6 @@ def shared_feasible(model: StepModel, time_limit: float, shared: dict[str, Any])
     cached = shared.get("feasible")
     if isinstance(cached, Feasible):
         return cached
-    feas = feasible_sequence(model, time_limit)
+    feas = feasible_sequence(model, time_limit, max_moves)
     shared["feasible"] = feas
     return feas

@@ -1,4 +1,10 @@
-"""Options of the bound methods: frozen dataclasses validated on construction."""
+"""Options of the bound methods: frozen dataclasses validated on construction.
+
+Every search stops on work by default (nodes, relocation moves), so that a bound and its
+feasible value depend on the model alone, not on the machine's load. Wall-clock limits are
+opt-in (``time_limit``, ``feasible_time``: None, or infinite for the LP solver); a result that
+one of them actually cut short says ``not reproducible`` in its status.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +18,18 @@ from crh_opt.options import build_options
 
 T = TypeVar("T")
 
+# Nodes the exhaustive search may generate (reward and completion-time searches together). The
+# shipped paper scenarios need under 1,500 and the test suite's cases at most 0.4 million. A node
+# costs 0.5 us (M = 2) to 6 us (M = 10, its assignment bound), so 50 million is 25 s to 5 min:
+# the order of the old 60 s time limit, so the sizes that finished within it still do.
+MAX_NODES = 50_000_000
+# Relocation moves of the feasible-sequence heuristic, its three local searches together. At the
+# paper's sizes (N <= 14) they reach a local optimum far below it (N = 14, M = 10: about 2,400),
+# so those results are unchanged; at N = 50, M = 10 a move costs about 0.1 ms.
+FEASIBLE_MOVES = 20_000
+
+_OFF = ("", "none", "off", "null")
+
 
 def _positive_time(value: float, name: str, method: str) -> None:
     if not (isinstance(value, (int, float)) and not isinstance(value, bool)) or not (
@@ -20,15 +38,75 @@ def _positive_time(value: float, name: str, method: str) -> None:
         raise OptionError(f"bound {method}: {name} must be a number > 0 (seconds), got {value!r}")
 
 
+def optional_seconds(value: Any, name: str, owner: str) -> float | None:
+    """Validate an opt-in wall-clock limit: None (off) or a number of seconds > 0.
+
+    Strings come unconverted from ``KEY=VALUE`` options (the field's type is a union):
+    ``none``/``off`` mean None, anything else must parse as a number.
+
+    Parameters
+    ----------
+    value : Any
+        The option's value.
+    name : str
+        Option name, for the message.
+    owner : str
+        Its owner (``"bound exhaustive"``, ``"policy assignment"``), for the message.
+
+    Returns
+    -------
+    float or None
+        The limit in seconds, or None.
+    """
+    if isinstance(value, str):
+        if value.strip().lower() in _OFF:
+            return None
+        try:
+            value = float(value)
+        except ValueError:
+            raise OptionError(f"{owner}: {name} must be a number of seconds > 0 or none, got "
+                              f"{value!r}") from None
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+        value > 0 and not math.isnan(value)
+    ):
+        raise OptionError(f"{owner}: {name} must be a number of seconds > 0 or none, got "
+                          f"{value!r}")
+    return float(value)
+
+
+def positive_count(value: Any, name: str, owner: str, low: int = 1) -> None:
+    """Check that a work limit is an integer >= ``low``.
+
+    Parameters
+    ----------
+    value : Any
+        The option's value.
+    name : str
+        Option name, for the message.
+    owner : str
+        Its owner, for the message.
+    low : int
+        Smallest allowed value.
+    """
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise OptionError(f"{owner}: {name} must be an integer >= {low}, got {value!r}")
+
+
 @dataclass(frozen=True)
 class ExhaustiveOptions:
     """Options of the ``exhaustive`` method.
 
     Attributes
     ----------
-    time_limit : float
-        Seconds for both searches together (reward, then minimum completion time); a search that
-        cannot finish says so in the status.
+    max_nodes : int
+        Nodes both searches together (reward, then minimum completion time) may generate; a
+        search that cannot finish within them says so in the status (``node_limit``), the same
+        on every run.
+    time_limit : float or None
+        Opt-in wall-clock limit for both searches together, seconds (None: off). A search it
+        stops reports ``time_limit: ... not reproducible``.
     max_targets : int
         Refuse (status ``too_large``) models with more targets, without searching.
     prune : bool
@@ -36,24 +114,27 @@ class ExhaustiveOptions:
         plain enumeration of every sequence (for tests and benchmarks).
     min_time : bool
         Also search for the minimum completion time over all sequences.
-    feasible_time : float
-        Seconds for the heuristic that provides the first incumbent.
+    feasible_moves : int
+        Relocation moves of the heuristic that provides the first incumbent.
+    feasible_time : float or None
+        Opt-in wall-clock limit of that heuristic, seconds (None: off).
     """
 
-    time_limit: float = 60.0
+    max_nodes: int = MAX_NODES
+    time_limit: float | None = None
     max_targets: int = 14
     prune: bool = True
     min_time: bool = True
-    feasible_time: float = 0.2
+    feasible_moves: int = FEASIBLE_MOVES
+    feasible_time: float | None = None
 
     def __post_init__(self) -> None:
-        _positive_time(self.time_limit, "time_limit", "exhaustive")
-        _positive_time(self.feasible_time, "feasible_time", "exhaustive")
-        if isinstance(self.max_targets, bool) or not isinstance(self.max_targets, int) or (
-            self.max_targets < 1
-        ):
-            raise OptionError(f"bound exhaustive: max_targets must be an integer >= 1, got "
-                              f"{self.max_targets!r}")
+        owner = "bound exhaustive"
+        for name in ("time_limit", "feasible_time"):
+            object.__setattr__(self, name, optional_seconds(getattr(self, name), name, owner))
+        positive_count(self.max_nodes, "max_nodes", owner)
+        positive_count(self.feasible_moves, "feasible_moves", owner)
+        positive_count(self.max_targets, "max_targets", owner)
 
 
 @dataclass(frozen=True)
@@ -62,14 +143,17 @@ class AssignmentOptions:
 
     Attributes
     ----------
-    feasible_time : float
-        Seconds for the feasible-sequence heuristic that reports the bound's tightness.
+    feasible_time : float or None
+        Opt-in wall-clock limit of the feasible-sequence heuristic that reports the bound's
+        tightness, seconds (None: off; the heuristic stops on its move budget,
+        `bounds.feasible.MAX_MOVES`).
     """
 
-    feasible_time: float = 2.0
+    feasible_time: float | None = None
 
     def __post_init__(self) -> None:
-        _positive_time(self.feasible_time, "feasible_time", "assignment")
+        object.__setattr__(self, "feasible_time", optional_seconds(
+            self.feasible_time, "feasible_time", "bound assignment"))
 
 
 @dataclass(frozen=True)
@@ -79,7 +163,8 @@ class LPOptions:
     Attributes
     ----------
     time_limit : float
-        Seconds for the LP solver.
+        Opt-in wall-clock limit of the LP solver, seconds (``inf``, the default: none; an LP it
+        stops has a null bound and a ``time_limit`` status).
     pairs : bool
         Add the pair constraints that make the LP tighter than ``assignment`` (False: the LP
         equals the assignment bound, a cross-check).
@@ -89,20 +174,21 @@ class LPOptions:
         Refuse (status ``too_large``) larger models.
     solver : str
         cvxpy solver name (an LP solver that returns duals: HIGHS, CLARABEL, ...).
-    feasible_time : float
-        Seconds for the feasible-sequence heuristic.
+    feasible_time : float or None
+        Opt-in wall-clock limit of the feasible-sequence heuristic, seconds (None: off).
     """
 
-    time_limit: float = 60.0
+    time_limit: float = math.inf
     pairs: bool = True
     max_grid: int = 400
     max_targets: int = 400
     solver: str = "HIGHS"
-    feasible_time: float = 2.0
+    feasible_time: float | None = None
 
     def __post_init__(self) -> None:
         _positive_time(self.time_limit, "time_limit", "lp")
-        _positive_time(self.feasible_time, "feasible_time", "lp")
+        object.__setattr__(self, "feasible_time", optional_seconds(
+            self.feasible_time, "feasible_time", "bound lp"))
         for name in ("max_grid", "max_targets"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 2:

@@ -16,6 +16,10 @@ from crh_opt.scenario import Scenario
 FORMATS = {".png": "png", ".svg": "svg"}
 
 
+# Above this many targets only capture times are written next to them.
+LABEL_LIMIT = 12
+
+
 def trajectory_figure(scenario: Scenario, result: MissionResult) -> Figure:
     """Draw each vehicle's path, the targets (id and R_max), emerging targets' times and captures.
 
@@ -68,7 +72,11 @@ def trajectory_figure(scenario: Scenario, result: MissionResult) -> Figure:
         c = captured.get(t.id)
         if c is not None:
             label += f"\ncaptured t={c.time:.1f}, p={c.probability:.2f}"
-        ax.annotate(label, t.position, fontsize=7, xytext=(6, 4), textcoords="offset points")
+        if len(scenario.targets) <= LABEL_LIMIT:
+            ax.annotate(label, t.position, fontsize=7, xytext=(6, 4), textcoords="offset points")
+        elif c is not None:  # team scale: labels would cover the map; the time says enough
+            ax.annotate(f"{c.time:.0f}", t.position, fontsize=6, xytext=(4, 3),
+                        textcoords="offset points")
     ax.margins(0.08)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x")

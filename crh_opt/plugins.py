@@ -203,7 +203,7 @@ FORMULATIONS: Registry[Formulation] = Registry(
      "team"))
 BOUNDS: Registry[BoundSpec] = Registry(
     "bound method", "crh_opt.bounds", ("exhaustive", "assignment", "lp"))
-POLICIES: Registry[PolicySpec] = Registry("policy", "crh_opt.policies", ("assignment",))
+POLICIES: Registry[PolicySpec] = Registry("policy", "crh_opt.policies", ("routing", "assignment"))
 
 # The CRH controller is the core's own policy; every other policy is a plugin.
 CRH_POLICY = "crh"

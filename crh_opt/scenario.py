@@ -18,6 +18,7 @@ mission default; a field absent at one level falls through to the next.
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import tomllib
@@ -552,14 +553,32 @@ def _check_keys(
     d: Mapping[str, Any], path: str, required: Sequence[str], optional: Sequence[str]
 ) -> None:
     prefix = f"{path}." if path else ""
+    allowed = (*required, *optional)
+    unknown = [str(k) for k in d if k not in allowed]
     for key in required:
         if key not in d:
-            raise ScenarioError(f"{prefix}{key}", "is required but missing")
-    unknown = [k for k in d if k not in required and k not in optional]
+            # A misspelt required field is both missing and unknown; naming only the missing one
+            # would send the user looking for a field they think they wrote.
+            typo = [k for k in unknown if _close(k, (key,))]
+            if typo:
+                hint = f"; unknown field {typo[0]!r} is there instead (did you mean {key!r}?)"
+            elif unknown:
+                hint = f"; unknown field {', '.join(repr(k) for k in unknown)} is there too"
+            else:
+                hint = ""
+            raise ScenarioError(f"{prefix}{key}", f"is required but missing{hint}")
     if unknown:
-        names = ", ".join(repr(str(k)) for k in unknown)
-        allowed = ", ".join((*required, *optional))
-        raise ScenarioError(path or "(top level)", f"unknown field {names} (allowed: {allowed})")
+        names = ", ".join(repr(k) for k in unknown)
+        guesses = [f"{k!r} -> {g!r}" for k in unknown if (g := _close(k, allowed))]
+        hint = f"did you mean {', '.join(guesses)}? " if guesses else ""
+        raise ScenarioError(path or "(top level)",
+                            f"unknown field {names} ({hint}allowed: {', '.join(allowed)})")
+
+
+def _close(name: str, candidates: Sequence[str]) -> str | None:
+    """The candidate ``name`` is most likely a misspelling of, if any (for did-you-mean)."""
+    match = difflib.get_close_matches(name, candidates, n=1, cutoff=0.75)
+    return match[0] if match else None
 
 
 def _string(value: Any, path: str, allow_empty: bool = False) -> str:

@@ -19,6 +19,11 @@ that is not the policy's idea but the step model's idealisation.
 
 This is the approach the paper contrasts CRH with (Section I): it commits to an assignment and
 re-plans only when something happens, where CRH hedges at every step.
+
+Every plan's search is bounded by work (``max_nodes`` for the exhaustive search, ``max_moves``
+for the heuristic), so the same mission and seed fly the same plans on any machine under any
+load. ``time_limit`` adds an opt-in wall-clock limit; a plan it cuts short has the step status
+``time_limit: not reproducible``.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from typing_extensions import override
 
+from bounds.options import optional_seconds, positive_count
 from crh_opt.bounding import compute_bound
 from crh_opt.controller import Decision, Policy
 from crh_opt.errors import OptionError
@@ -37,6 +43,12 @@ from crh_opt.plugins import PolicySpec
 from crh_opt.scenario import Scenario
 from crh_opt.solving import SolveResult
 from crh_opt.state import MissionState
+
+# Work limits of one plan. Nodes: at M = 10 a node of the exhaustive search costs about 30 us
+# (its assignment bound), so 200,000 is the 5 s the time limit used to allow, and the 8-target
+# plans of the team-scale missions need about 25,000. Moves: see `bounds.options.FEASIBLE_MOVES`.
+MAX_NODES = 200_000
+MAX_MOVES = 10_000
 
 
 class AssignmentPolicy(Policy):
@@ -48,20 +60,29 @@ class AssignmentPolicy(Policy):
         The mission.
     exhaustive_limit : int
         Largest number of present targets solved exactly; above it the heuristic is used.
-    time_limit : float
-        Seconds allowed to one plan (the exhaustive search's limit; the heuristic's budget).
+    time_limit : float or None
+        Opt-in wall-clock limit of one plan, seconds (each of the exhaustive search and the
+        heuristic); None, the default, keeps missions reproducible.
     loiter_step : float
         Time between heading updates while a vehicle loiters for its partner.
+    max_nodes : int
+        Nodes the exhaustive search of one plan may generate; a plan that needs more falls back
+        to the heuristic.
+    max_moves : int
+        Relocation moves of the heuristic of one plan.
     """
 
     name = "assignment"
 
     def __init__(self, scenario: Scenario, exhaustive_limit: int = 8,
-                 time_limit: float = 5.0, loiter_step: float = 0.5) -> None:
+                 time_limit: float | None = None, loiter_step: float = 0.5,
+                 max_nodes: int = MAX_NODES, max_moves: int = MAX_MOVES) -> None:
         self.scenario = scenario
         self.exhaustive_limit = exhaustive_limit
         self.time_limit = time_limit
         self.loiter_step = loiter_step
+        self.max_nodes = max_nodes
+        self.max_moves = max_moves
         self._plan_key: tuple[bytes, bytes] | None = None
         self._goals: dict[int, int] = {}
         self._first: tuple[int, int, int] | None = None
@@ -143,19 +164,28 @@ class AssignmentPolicy(Policy):
 
         model = step_model(self.scenario, time=state.time, positions=state.positions,
                            targets=active)
+        timed = False
         if active.size <= self.exhaustive_limit:
-            res = compute_bound(model, "exhaustive",
-                                {"time_limit": self.time_limit, "min_time": False})
+            res = compute_bound(model, "exhaustive", {
+                "max_nodes": self.max_nodes, "time_limit": self.time_limit, "min_time": False,
+                "feasible_moves": self.max_moves, "feasible_time": self.time_limit})
             visits = [(v.target, v.lead, v.helper) for v in res.sequence]
             value, evaluations, status = res.bound or math.nan, res.evaluations, "ok"
+            timed = res.status.startswith("time_limit") or bool(
+                res.info.get("incumbent_not_reproducible"))
             if not visits:
                 status = f"fallback to heuristic: {res.status}"
         else:
             visits, value, evaluations, status = [], math.nan, 0, "heuristic"
         if not visits:
-            feas = feasible_sequence(model, time_limit=min(self.time_limit, 2.0))
+            feas = feasible_sequence(model, self.time_limit, self.max_moves)
             visits = [(v.target, v.lead, v.helper) for v in feas.visits]
             value = feas.value
+            evaluations += feas.moves
+            timed = timed or feas.limit == "time_limit"
+        if timed:
+            status = (f"time_limit: not reproducible (the plan's search stopped at "
+                      f"{self.time_limit:g} s); {status}")
         goals: dict[int, int] = {}
         for j, a, b in visits:  # model indices -> scenario indices
             for v in (a, b):
@@ -175,26 +205,36 @@ class AssignmentOptions:
     ----------
     exhaustive_limit : int
         Largest number of present targets solved exactly.
-    time_limit : float
-        Seconds allowed to one plan.
+    max_nodes : int
+        Nodes of one plan's exhaustive search (work limit; beyond it the heuristic plans).
+    max_moves : int
+        Relocation moves of one plan's heuristic (work limit).
+    time_limit : float or None
+        Opt-in wall-clock limit of one plan's searches, seconds (None: off, reproducible).
     loiter_step : float
         Time between heading updates while loitering.
     """
 
     exhaustive_limit: int = 8
-    time_limit: float = 5.0
+    max_nodes: int = MAX_NODES
+    max_moves: int = MAX_MOVES
+    time_limit: float | None = None
     loiter_step: float = 0.5
 
     def __post_init__(self) -> None:
-        if self.exhaustive_limit < 0:
-            raise OptionError("policy assignment: exhaustive_limit must be >= 0")
-        if not (self.time_limit > 0 and self.loiter_step > 0):
-            raise OptionError("policy assignment: time_limit and loiter_step must be > 0")
+        owner = "policy assignment"
+        positive_count(self.exhaustive_limit, "exhaustive_limit", owner, low=0)
+        positive_count(self.max_nodes, "max_nodes", owner)
+        positive_count(self.max_moves, "max_moves", owner)
+        object.__setattr__(self, "time_limit",
+                           optional_seconds(self.time_limit, "time_limit", owner))
+        if not (isinstance(self.loiter_step, (int, float)) and self.loiter_step > 0):
+            raise OptionError(f"{owner}: loiter_step must be > 0, got {self.loiter_step!r}")
 
 
 SPEC = PolicySpec(
     AssignmentOptions,
     lambda scenario, o, rng: AssignmentPolicy(scenario, o.exhaustive_limit, o.time_limit,
-                                              o.loiter_step),
+                                              o.loiter_step, o.max_nodes, o.max_moves),
     "explicit assignment: fly the step model's best sequence, re-planned at events",
 )

@@ -33,9 +33,11 @@ OR-Tools statuses are returned in `Decision.result`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import networkx as nx
@@ -43,6 +45,8 @@ import numpy as np
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
 from crh_opt.controller import Decision
+from crh_opt.errors import OptionError
+from crh_opt.plugins import PolicySpec
 from crh_opt.reward import reward
 from crh_opt.scenario import Scenario
 from crh_opt.solving import SolveResult
@@ -73,6 +77,9 @@ class RoutingPolicy:
     gls_solutions : int
         Solutions the metaheuristic may find after that descent (its work limit), spent only on
         plans made with new information (the first plan, new targets, failures); 0: none.
+    gls_failures : int
+        Rejected neighbours after which the metaheuristic stops even short of
+        ``gls_solutions`` (on tiny models it may find no new solution at all).
     first_solution : str
         OR-Tools ``FirstSolutionStrategy`` name.
     metaheuristic : str
@@ -104,7 +111,8 @@ class RoutingPolicy:
         *,
         team_size: int = 2,
         solution_limit: int = 1000,
-        gls_solutions: int = 50,
+        gls_solutions: int = 10,
+        gls_failures: int = 20_000,
         first_solution: str = "LOCAL_CHEAPEST_COST_INSERTION",
         metaheuristic: str = "GUIDED_LOCAL_SEARCH",
         gls_lambda: float = 0.1,
@@ -117,8 +125,8 @@ class RoutingPolicy:
     ) -> None:
         if team_size < 2:
             raise ValueError("team_size must be >= 2")
-        if solution_limit < 1 or gls_solutions < 0:
-            raise ValueError("solution_limit must be >= 1 and gls_solutions >= 0")
+        if solution_limit < 1 or gls_solutions < 0 or gls_failures < 1:
+            raise ValueError("solution_limit and gls_failures must be >= 1, gls_solutions >= 0")
         if not variants:
             raise ValueError("variants must not be empty")
         if not 0.0 <= margin < 1.0:
@@ -137,6 +145,7 @@ class RoutingPolicy:
         self.team_size = int(team_size)
         self.solution_limit = int(solution_limit)
         self.gls_solutions = int(gls_solutions)
+        self.gls_failures = int(gls_failures)
         self.first_solution = first_solution
         self.metaheuristic = metaheuristic
         self.gls_lambda = float(gls_lambda)
@@ -168,6 +177,7 @@ class RoutingPolicy:
             "team_size": self.team_size,
             "solution_limit": self.solution_limit,
             "gls_solutions": self.gls_solutions,
+            "gls_failures": self.gls_failures,
             "first_solution": self.first_solution,
             "metaheuristic": self.metaheuristic,
             "gls_lambda": self.gls_lambda,
@@ -475,6 +485,10 @@ class RoutingPolicy:
         if explore and self.gls_solutions > 0:
             # Escape the local optimum from there, within the metaheuristic's own work limit.
             params = self._params(self._meta, self.gls_solutions, n)
+            # On a tiny model the metaheuristic can run forever without finding a new solution;
+            # a bound on rejected neighbours (work, not time) stops it.
+            solver = routing.solver()
+            routing.AddSearchMonitor(solver.Limit(2**62, 2**62, self.gls_failures, 2**62))
             better = routing.SolveFromAssignmentWithParameters(solution, params)
             statuses.append(routing_enums_pb2.RoutingSearchStatus.Value.Name(routing.status()))
             work += int(routing.solver().Solutions())
@@ -637,3 +651,50 @@ def _read_routes(routing: Any, manager: Any, solution: Any, nteams: int) -> list
 
 def _int(x: float) -> int:
     return int(np.rint(x))
+
+
+@dataclass(frozen=True)
+class RoutingOptions:
+    """Options of the ``routing`` policy (`RoutingPolicy`'s keywords; ``routing:key=value``).
+
+    Attributes
+    ----------
+    team_size, solution_limit, gls_solutions, gls_failures : int
+        See `RoutingPolicy`.
+    first_solution, metaheuristic : str
+        OR-Tools strategy names.
+    gls_lambda, arc_weight, margin, loiter_step : float
+        See `RoutingPolicy`.
+    warm_start : bool
+        Start each solve from what is left of the previous plan.
+    neighbors : int
+        Nearest neighbours per local-search operator (0: all).
+    """
+
+    team_size: int = 2
+    solution_limit: int = 1000
+    gls_solutions: int = 10
+    gls_failures: int = 20_000
+    first_solution: str = "LOCAL_CHEAPEST_COST_INSERTION"
+    metaheuristic: str = "GUIDED_LOCAL_SEARCH"
+    gls_lambda: float = 0.1
+    arc_weight: float = 0.1
+    warm_start: bool = True
+    margin: float = 0.25
+    loiter_step: float = 0.5
+    neighbors: int = 0
+
+
+def _make(scenario: Scenario, options: RoutingOptions, rng: np.random.Generator
+          ) -> RoutingPolicy:
+    try:
+        return RoutingPolicy(scenario, **dataclasses.asdict(options))
+    except ValueError as exc:
+        raise OptionError(f"policy routing: {exc}") from None
+
+
+SPEC = PolicySpec(
+    RoutingOptions, _make,
+    "estimate and plan: pairs, team orienteering with decaying rewards by OR-Tools routing, "
+    "re-planned at events",
+)

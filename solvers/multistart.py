@@ -1,7 +1,8 @@
 """Multistart: seeded Sobol screening, then a local method from the best distinct starts.
 
 1. **Screen**: ``samples`` scrambled Sobol points in [-pi, pi)^M (scrambled by the solver's
-   generator: one seed, one sequence), plus the current headings (the previous step's plan),
+   generator: one seed, one sequence; a scrambled Halton sequence past Sobol's
+   `scipy.stats.qmc.Sobol.MAXDIM` dimensions), plus the current headings (the previous step's plan),
    and the headings toward the nearest targets, all scored by the true J (compiled,
    `solvers.pointwise.evaluate`).
 2. **Local**: from the ``starts`` best screened points that are at least ``separation`` radians
@@ -9,10 +10,13 @@
    basin), plus the best cell of a coarse product grid (``coarse`` headings per vehicle, scored
    by the grid's factored kernel; it finds narrow basins, such as a helper sitting exactly at d*
    of two targets, that an even cover of [-pi, pi)^M of this size can miss), run the local
-   method:
+   method (the grid has at least 2^M cells, so past ``M = 16`` there is no such start and
+   ``info["coarse"]`` says so):
 
    - ``pattern`` (default): the compiled pattern search of `solvers.pointwise` on the true J
-     (initial step ``step``, ``halvings`` halvings), all starts in one compiled call;
+     (initial step ``step``, ``halvings`` halvings), all starts in one compiled call. Its
+     stencil has 3^M - 1 points, so past ``PATTERN_MAX_VEHICLES`` vehicles the same search
+     runs on the 2 M points of the compass stencil (one heading at a time) instead;
    - ``ipopt``: the ``ipopt`` solver's continuation on the smoothed J (one reused nlpsol per
      (M, N)), then a ``polish`` pattern search on the true J from the best point, which removes
      the smoothing bias where the optimum sits on a kink of J.
@@ -39,6 +43,13 @@ from solvers.ipopt import IpoptOptions, IpoptSolver
 from solvers.options import require
 
 LOCAL_CHOICES = ("pattern", "ipopt")
+# Most cells of the coarse product grid. Two headings per vehicle is the coarsest grid, so it
+# exists only for 2^M <= COARSE_CELLS; past that M (and numpy cannot even build a grid of more
+# than 32 dimensions) the coarse start is left out rather than enumerating 2^M cells.
+COARSE_CELLS = 65536
+# Most vehicles for the full 3^M - 1 point stencil of the pattern search: at 10 it is 59,048
+# points per start and step (tens of MB for all starts), and it triples with every vehicle.
+PATTERN_MAX_VEHICLES = 10
 
 
 @dataclass(frozen=True)
@@ -153,16 +164,20 @@ class MultistartSolver(Solver):
         """
         started = time.perf_counter()
         opts = self.options
-        sobol = self._sobol(d=problem.num_vehicles, scramble=True, rng=self.rng)
-        points = -np.pi + TWO_PI * sobol.random_base2(int(np.log2(opts.samples)))
+        points = -np.pi + TWO_PI * self._screen(problem.num_vehicles, opts.samples)
         cand = np.vstack((problem.headings[None, :], problem.toward_targets()[None, :], points))
         values = pointwise.evaluate(problem, cand)
         spent = cand.shape[0]
         chosen = distinct_best(cand, values, opts.starts, opts.separation)
-        if opts.coarse:
+        info: dict[str, Any] = {}
+        grid_k = coarse_headings(problem.num_vehicles, opts.coarse)
+        if opts.coarse and not grid_k:
+            info["coarse"] = (f"skipped: the coarsest product grid of {problem.num_vehicles} "
+                              f"vehicles has more than {COARSE_CELLS} cells")
+        if grid_k:
             # One extra start: the coarse grid's best cell (a start of its own rather than a
             # pool to pick from, so its many good cells do not crowd out the Sobol starts).
-            cells, cell_values = coarse_grid(problem, opts.coarse)
+            cells, cell_values = coarse_grid(problem, grid_k)
             spent += cells.shape[0]
             k = int(np.argmax(cell_values))
             cand = np.vstack((cand, cells[k]))
@@ -171,8 +186,7 @@ class MultistartSolver(Solver):
         best_u, best_v, best_from = cand[chosen[0]], float(values[chosen[0]]), "screen"
         converged, failures = 0, []
         if opts.local == "pattern":
-            u, found, count = pointwise.pattern_search(problem, cand[chosen], opts.step,
-                                                        opts.halvings)
+            u, found, count = local_pattern(problem, cand[chosen], opts.step, opts.halvings)
             spent += count
             converged = len(chosen)
             k = int(np.argmax(found))
@@ -191,17 +205,12 @@ class MultistartSolver(Solver):
                 if value > best_v:
                     best_u, best_v, best_from = run.headings, value, "local"
             if opts.polish:
-                u, v, count = pointwise.pattern_search(problem, best_u, opts.polish_step,
-                                                        opts.polish)
+                u, v, count = local_pattern(problem, best_u, opts.polish_step, opts.polish)
                 spent += count
                 if v[0] > best_v:
                     best_u, best_v, best_from = u[0], float(v[0]), "polish"
-        info: dict[str, Any] = {
-            "starts": len(chosen),
-            "converged": converged,
-            "screened": int(cand.shape[0]),
-            "best_from": best_from,
-        }
+        info.update(starts=len(chosen), converged=converged, screened=int(cand.shape[0]),
+                    best_from=best_from)
         if failures:
             info["local_failures"] = sorted(set(failures))[:5]
         status = "ok" if converged else f"failed: no local solve converged ({failures[0]})"
@@ -214,6 +223,119 @@ class MultistartSolver(Solver):
             status=status,
             info=info,
         )
+
+
+    def _screen(self, m: int, samples: int) -> np.ndarray:
+        """``samples`` scrambled low-discrepancy points in [0, 1)^m, drawn from the solver's rng.
+
+        Sobol where scipy has direction numbers for ``m`` dimensions, else Halton (any ``m``).
+        """
+        from scipy.stats import qmc
+
+        if m <= self._sobol.MAXDIM:
+            sobol = self._sobol(d=m, scramble=True, rng=self.rng)
+            return np.asarray(sobol.random_base2(int(np.log2(samples))))
+        return np.asarray(qmc.Halton(d=m, scramble=True, rng=self.rng).random(samples))
+
+
+def local_pattern(problem: PkProblem, starts: np.ndarray, step: float, halvings: int
+                  ) -> tuple[np.ndarray, np.ndarray, int]:
+    """Pattern search from each start: the full stencil up to `PATTERN_MAX_VEHICLES`, else compass.
+
+    Parameters
+    ----------
+    problem : PkProblem
+        The problem.
+    starts : numpy.ndarray
+        Start headings (S, M) or (M,).
+    step : float
+        Initial step, radians.
+    halvings : int
+        Step halvings before a search stops.
+
+    Returns
+    -------
+    tuple
+        ``(headings (S, M), objective values (S,), evaluations)``.
+    """
+    if problem.num_vehicles <= PATTERN_MAX_VEHICLES:
+        return pointwise.pattern_search(problem, starts, step, halvings)
+    return compass_search(problem, starts, step, halvings)
+
+
+def compass_search(problem: PkProblem, starts: np.ndarray, step: float, halvings: int
+                   ) -> tuple[np.ndarray, np.ndarray, int]:
+    """`solvers.pointwise.pattern_search` on the compass stencil (+-step on one heading).
+
+    The same rules: move to the best stencil point that beats the running best (first on ties),
+    else halve the step; stop after ``halvings`` halvings or ``50 * halvings`` moves.
+
+    Parameters
+    ----------
+    problem : PkProblem
+        The problem.
+    starts : numpy.ndarray
+        Start headings (S, M) or (M,).
+    step : float
+        Initial step, radians.
+    halvings : int
+        Step halvings before a search stops.
+
+    Returns
+    -------
+    tuple
+        ``(headings (S, M), objective values (S,), evaluations)``.
+    """
+    u = np.array(np.atleast_2d(starts), dtype=np.float64)
+    s, m = u.shape
+    offsets = np.vstack((np.eye(m), -np.eye(m)))
+    values = np.asarray(pointwise.evaluate(problem, u), dtype=np.float64)
+    count = s
+    steps = np.full(s, float(step))
+    done = np.zeros(s, dtype=np.int64)
+    moves = np.zeros(s, dtype=np.int64)
+    live = np.arange(s if halvings > 0 else 0)
+    while live.size:
+        trial = u[live, None, :] + steps[live, None, None] * offsets[None, :, :]
+        scores = np.asarray(pointwise.evaluate(problem, trial.reshape(-1, m)),
+                            dtype=np.float64).reshape(live.size, -1)
+        count += scores.size
+        pick = np.argmax(scores, axis=1)
+        best = scores[np.arange(live.size), pick]
+        old = values[live]
+        better = best > old + 1e-12 * np.maximum(1.0, np.abs(old))
+        win = live[better]
+        u[win] = trial[better, pick[better]]
+        values[win] = best[better]
+        moves[win] += 1
+        lose = live[~better]
+        steps[lose] *= 0.5
+        done[lose] += 1
+        live = live[(done[live] < halvings) & (moves[live] < 50 * halvings)]
+    return u, values, int(count)
+
+
+def coarse_headings(m: int, k: int) -> int:
+    """Headings per vehicle of the coarse grid for ``m`` vehicles (0: no grid).
+
+    Parameters
+    ----------
+    m : int
+        Vehicles.
+    k : int
+        Requested headings per vehicle (0: no grid).
+
+    Returns
+    -------
+    int
+        ``k``, reduced so that ``k^m <= COARSE_CELLS``; 0 when ``k`` is 0 or even 2 per
+        vehicle would exceed `COARSE_CELLS`.
+    """
+    if k == 0 or m < 1 or 2**m > COARSE_CELLS:
+        return 0
+    while k > 2 and k**m > COARSE_CELLS:
+        k -= 1
+    return k
 
 
 def distinct_best(points: np.ndarray, values: np.ndarray, count: int, separation: float
@@ -253,9 +375,9 @@ def coarse_grid(problem: PkProblem, k: int) -> tuple[np.ndarray, np.ndarray]:
     Parameters
     ----------
     problem : PkProblem
-        The problem.
+        The problem (at most 16 vehicles: `coarse_headings`).
     k : int
-        Headings per vehicle.
+        Headings per vehicle (>= 2).
 
     Returns
     -------
@@ -265,7 +387,9 @@ def coarse_grid(problem: PkProblem, k: int) -> tuple[np.ndarray, np.ndarray]:
     from solvers.factored import factor_terms, product_best
 
     m = problem.num_vehicles
-    k = max(2, min(k, int(np.floor(65536 ** (1.0 / m) + 1e-9))))
+    k = coarse_headings(m, k)
+    if not k:
+        raise ValueError(f"no coarse grid of {m} vehicles fits in {COARSE_CELLS} cells")
     angles = -np.pi + TWO_PI * np.arange(k) / k
     cells = np.stack(np.meshgrid(*([angles] * m), indexing="ij"), axis=-1).reshape(-1, m)
     terms = factor_terms(problem, angles)

@@ -140,28 +140,25 @@ def _installed(*args: str) -> subprocess.CompletedProcess[str]:
 
 def test_installed_command_runs_and_exits_0(tmp_path: Path) -> None:
     """The installed ``crh-opt`` script runs a mission and exits 0 (what a subprocess adds:
-    the entry point, ``raise SystemExit(main())`` and a fresh interpreter)."""
+    the console-script entry point and a fresh interpreter)."""
     out = tmp_path / "run.json"
     proc = _installed("simulate", FIG3, "--json", "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     assert json.loads(out.read_text())["format"] == "crh-result/1"
-    assert _installed("--help").returncode == 0
 
 
-@pytest.mark.parametrize(
-    ("args", "words"),
-    [
-        (("simulate", FIG3, "--solver-opt", "bogus=1"), ("unknown option",)),
-        (("simulate", "/nonexistent/missing.json"), ("cannot read file",)),
-        (("frobnicate",), ("invalid choice",)),
-    ],
-)
-def test_installed_command_errors_exit_2_without_traceback(
-    args: tuple[str, ...], words: tuple[str, ...]
-) -> None:
-    """Bad input to the installed command: exit status 2, one stderr line, no traceback."""
-    proc = _installed(*args)
+def test_installed_command_error_exits_2_without_traceback() -> None:
+    """Bad input to the installed command: exit status 2, one stderr line, no traceback (the
+    messages of every kind of misuse are checked in-process above)."""
+    proc = _installed("simulate", FIG3, "--solver-opt", "bogus=1")
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
-    assert all(w in lines[0] for w in words), lines[0]
+    assert "unknown option" in lines[0]
+
+
+def test_help_exits_0(cli: Cli) -> None:
+    """``crh-opt --help`` and ``crh-opt COMMAND --help`` print usage and exit 0."""
+    for args in (("--help",), ("simulate", "--help"), ("bound", "--help")):
+        run = cli(*args)
+        assert run.returncode == 0 and run.stdout.startswith("usage: crh-opt"), run.stderr

@@ -107,7 +107,7 @@ def test_pointwise_equals_objective_batch(form: str, m: int) -> None:
     formulation it does not model (visits on the way: in_horizon) is declined, and `evaluate`
     then returns objective_batch itself."""
     problem = posed(5, m, form)
-    models_it = not get_formulation(form).in_horizon
+    models_it = not (get_formulation(form).in_horizon or get_formulation(form).team)
     assert pointwise.supported(problem) == models_it
     u = np.random.default_rng(9).uniform(-4, 4, (300, m))
     np.testing.assert_allclose(pointwise.evaluate(problem, u), problem.objective_batch(u),
@@ -169,8 +169,13 @@ def test_kernel_ties_go_to_the_first_cell() -> None:
     np.testing.assert_array_equal(res.headings, cells[int(np.argmax(values))])
 
 
-@pytest.mark.parametrize("name", sorted(SOLVERS))
-@pytest.mark.parametrize("form", ["paper", "consistent", "turn-cost"])
+def _supported(name: str, forms: list[str]) -> list[str]:
+    return [f for f in forms if SOLVERS[name].supports(get_formulation(f))]
+
+
+@pytest.mark.parametrize(("name", "form"), [
+    (name, form) for name in sorted(SOLVERS)
+    for form in _supported(name, ["paper", "consistent", "turn-cost"])])
 def test_every_solver_reaches_the_optimum(name: str, form: str) -> None:
     """Every solver's J is within 2 % of a fine, refined grid's (the default grid's 5-degree
     cells cost up to ~1 %) and above the plain starts (current headings, toward the targets),
@@ -206,7 +211,8 @@ def test_fine_grid_and_multistart_agree(seed: int) -> None:
 @pytest.mark.parametrize("name", sorted(SOLVERS))
 def test_same_seed_same_result(name: str) -> None:
     """Two solvers built from the same seed give identical results on the same problems."""
-    problems = [posed(31, 2, "paper", n=4), posed(32, 3, "consistent", n=3)]
+    forms = _supported(name, ["paper", "consistent", "team"])
+    problems = [posed(31, 2, forms[0], n=4), posed(32, 3, forms[-1], n=3)]
     runs = []
     for _ in range(2):
         solver = make_solver(name, rng=np.random.default_rng(42))
@@ -356,10 +362,13 @@ def test_options_parse_from_strings() -> None:
 @pytest.mark.parametrize("name", sorted(SOLVERS))
 def test_cli_plan_and_simulate_accept_every_solver(name: str, capsys: pytest.CaptureFixture[str],
                                                    tmp_path: object) -> None:
-    """`crh-opt plan` and `crh-opt simulate` run with every registered solver."""
-    assert cli_main(["plan", FIG3, "--solver", name, "--json"]) == 0
+    """`crh-opt plan` and `crh-opt simulate` run with every registered solver (under the first
+    formulation it supports)."""
+    form = _supported(name, ["paper", "team"])[0]
+    assert cli_main(["plan", FIG3, "--solver", name, "--formulation", form, "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["status"] == "ok" and doc["solver"] == name
-    assert cli_main(["simulate", FIG3, "--solver", name, "--max-steps", "3", "--json"]) == 0
+    assert cli_main(["simulate", FIG3, "--solver", name, "--formulation", form,
+                     "--max-steps", "3", "--json"]) == 0
     run = json.loads(capsys.readouterr().out)
     assert run["solver"]["name"] == name and run["stats"]["problems_solved"] == 3

@@ -7,7 +7,8 @@
   bounds solve at every node;
 - `bounds.kernels.branch_and_bound`: the depth-first search;
 - `bounds.kernels.heuristics`: greedy sequences and relocation local search;
-- `bounds.kernels.clock`: the wall clock for the deadlines.
+- `bounds.kernels.clock`: the wall clock, for the opt-in deadlines (searches stop on work by
+  default, see `bounds.options`).
 
 Every kernel takes the model as one `bounds.model.KernelArrays` (a NamedTuple, which numba types
 as a heterogeneous tuple), made by `bounds.model.StepModel.kernel_arrays`.
@@ -52,10 +53,10 @@ def warm_up() -> float:
         target_distances=np.sqrt((diff * diff).sum(-1)), pair_speed=2.0)
     seq = greedy(arrays, 0)
     sequence_value(arrays, seq)
-    improve(arrays, seq, time.perf_counter() + 1.0)
+    improve(arrays, seq, np.inf, 0)
     for mode in (0, 1):
-        search(arrays, mode, True, 2, -np.inf, seq, np.inf, 256)
-        search(arrays, mode, False, 0, -np.inf, seq, np.inf, 256)
+        search(arrays, mode, True, 2, -np.inf, seq, np.inf, 256, 0)
+        search(arrays, mode, False, 0, -np.inf, seq, np.inf, 256, 0)
     _WARM[0] = True
     return time.perf_counter() - started
 

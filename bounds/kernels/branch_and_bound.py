@@ -3,6 +3,10 @@
 A node is pruned when its bound (`bounds.kernels.node_bounds`) is below the incumbent by more
 than a relative 1e-9 (floating point slack), so pruning never discards a sequence that beats the
 incumbent: the pruned search returns the same optimum as plain enumeration.
+
+The search stops on work, a count of generated nodes, so the same model always gives the same
+result whatever the machine's load; a wall-clock deadline is an opt-in extra (``inf``: none),
+and a search it stops is not reproducible.
 """
 
 from __future__ import annotations
@@ -18,6 +22,11 @@ from bounds.kernels.visit import apply_visit
 from bounds.model import KernelArrays
 
 SLACK = 1e-9
+
+# `search` statuses.
+FINISHED = 0
+DEADLINE = 1
+NODE_LIMIT = 2
 
 
 @nb.njit(cache=True)
@@ -70,7 +79,7 @@ def _expand(depth: int, pos: np.ndarray, tim: np.ndarray, acc: np.ndarray, visit
 
 @nb.njit(cache=True)
 def search(arrays: KernelArrays, mode: int, prune: bool, use_assignment: int, best0: float,
-           seq0: np.ndarray, deadline: float, check_every: int
+           seq0: np.ndarray, deadline: float, check_every: int, max_nodes: int = 0
            ) -> tuple[float, np.ndarray, int, int, int]:
     """Depth-first search over every sequence of the step model, optionally branch and bound.
 
@@ -90,15 +99,18 @@ def search(arrays: KernelArrays, mode: int, prune: bool, use_assignment: int, be
     seq0 : numpy.ndarray
         Incumbent sequence, (N, 2) rows (target, pair index).
     deadline : float
-        ``time.perf_counter()`` value at which to stop (``inf``: never).
+        ``time.perf_counter()`` value at which to stop (``inf``: never, the reproducible
+        default).
     check_every : int
-        Nodes between clock checks.
+        Expansions between clock checks.
+    max_nodes : int
+        Stop once this many nodes have been generated (0: no limit).
 
     Returns
     -------
     tuple
         (best key, best sequence (N, 2), sequences scored, nodes generated, status) with
-        status 0 when the search finished and 1 when it stopped at the deadline.
+        status `FINISHED`, `DEADLINE` or `NODE_LIMIT`.
     """
     n = arrays.targets.shape[0]
     m = arrays.positions.shape[0]
@@ -124,7 +136,8 @@ def search(arrays: KernelArrays, mode: int, prune: bool, use_assignment: int, be
     leaves = _expand(0, pos, tim, acc, visited, ck, cj, cp, order, cn, ci, tmp, arrays, mode,
                      prune, use_assignment, sc)
     nodes = cn[0]
-    status = 0
+    status = FINISHED
+    timed = deadline < math.inf
     since = 0
     depth = 0
     while depth >= 0:
@@ -159,10 +172,14 @@ def search(arrays: KernelArrays, mode: int, prune: bool, use_assignment: int, be
         leaves += _expand(depth, pos, tim, acc, visited, ck, cj, cp, order, cn, ci, tmp, arrays,
                           mode, prune, use_assignment, sc)
         nodes += cn[depth]
-        since += 1
-        if since >= check_every:
-            since = 0
-            if now() > deadline:
-                status = 1
-                break
+        if max_nodes > 0 and nodes >= max_nodes:
+            status = NODE_LIMIT
+            break
+        if timed:
+            since += 1
+            if since >= check_every:
+                since = 0
+                if now() > deadline:
+                    status = DEADLINE
+                    break
     return best, best_seq, leaves, nodes, status

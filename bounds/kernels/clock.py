@@ -1,4 +1,8 @@
-"""The wall clock, callable from compiled code (deadlines of the search and the local search)."""
+"""The wall clock, callable from compiled code.
+
+Only the opt-in deadlines of the search and the local search read it: by default both stop on
+work, so that their results do not depend on the machine's load.
+"""
 
 from __future__ import annotations
 

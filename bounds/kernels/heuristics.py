@@ -1,4 +1,8 @@
-"""Feasible sequences of the step model, compiled: greedy constructions and relocation search."""
+"""Feasible sequences of the step model, compiled: greedy constructions and relocation search.
+
+The local search stops on work (relocation moves tried), so its result depends on the model
+alone; a wall-clock deadline is an opt-in extra (``inf``: none) that makes it load-dependent.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +14,11 @@ from bounds.kernels.visit import apply_visit, sequence_value
 from bounds.model import KernelArrays
 
 INF = np.inf
+
+# `improve` stop reasons.
+LOCAL_OPTIMUM = 0
+DEADLINE = 1
+MOVE_LIMIT = 2
 
 
 @nb.njit(cache=True)
@@ -102,8 +111,8 @@ def _order_from(st_pos: np.ndarray, st_t: np.ndarray, st_v: np.ndarray, start: i
 
 
 @nb.njit(cache=True)
-def improve(arrays: KernelArrays, seq: np.ndarray, deadline: float
-            ) -> tuple[np.ndarray, float, int, bool]:
+def improve(arrays: KernelArrays, seq: np.ndarray, deadline: float, max_moves: int = 0
+            ) -> tuple[np.ndarray, float, int, int]:
     """Local search from ``seq``: move one target to another position while that helps.
 
     The pairs are re-chosen greedily (largest reward now, ties earliest) from the first changed
@@ -116,12 +125,16 @@ def improve(arrays: KernelArrays, seq: np.ndarray, deadline: float
     seq : numpy.ndarray
         Starting sequence, (N, 2).
     deadline : float
-        ``time.perf_counter()`` value at which to stop.
+        ``time.perf_counter()`` value at which to stop (``inf``: never, the reproducible
+        default).
+    max_moves : int
+        Stop after this many relocation moves (0: no limit).
 
     Returns
     -------
     tuple
-        (improved sequence (N, 2), its value, relocation moves tried, stopped at deadline).
+        (improved sequence (N, 2), its value, relocation moves tried, stop reason:
+        `LOCAL_OPTIMUM`, `DEADLINE` or `MOVE_LIMIT`).
     """
     n = arrays.targets.shape[0]
     m = arrays.positions.shape[0]
@@ -144,9 +157,10 @@ def improve(arrays: KernelArrays, seq: np.ndarray, deadline: float
     tmp2 = np.empty((m, 2))
     best = _order_from(b_pos, b_t, b_v, 0, order, base_seq, arrays, tmp, tmp2)
     tried = 0
-    stopped = False
+    stop = LOCAL_OPTIMUM
+    timed = deadline < INF
     improved = True
-    while improved and not stopped:
+    while improved and stop == LOCAL_OPTIMUM:
         improved = False
         for i in range(n):
             for k in range(n):
@@ -181,11 +195,14 @@ def improve(arrays: KernelArrays, seq: np.ndarray, deadline: float
                         b_t[x] = w_t[x]
                         b_v[x] = w_v[x]
                     improved = True
-                if tried % 64 == 0 and now() > deadline:
-                    stopped = True
+                if max_moves > 0 and tried >= max_moves:
+                    stop = MOVE_LIMIT
                     break
-            if stopped:
+                if timed and tried % 64 == 0 and now() > deadline:
+                    stop = DEADLINE
+                    break
+            if stop != LOCAL_OPTIMUM:
                 break
     if best < start_val:
-        return seq.copy(), start_val, tried, stopped
-    return base_seq, best, tried, stopped
+        return seq.copy(), start_val, tried, stop
+    return base_seq, best, tried, stop

@@ -50,7 +50,35 @@ def add_solver(parser: argparse.ArgumentParser) -> None:
         help=f"CRH formulation ({', '.join(FORMULATIONS)}; default: the scenario's, else "
         "paper), with optional overrides such as turn-cost:turn_weight=3",
     )
-    parser.add_argument("--seed", type=int, default=0, help="the run's one seed (default 0)")
+    parser.add_argument("--seed", type=seed_value, default=0, metavar="N",
+                        help="the run's one seed, an integer >= 0 (default 0)")
+
+
+def seed_value(text: str) -> int:
+    """Validate a ``--seed`` value (argparse type).
+
+    Parameters
+    ----------
+    text : str
+        The argument.
+
+    Returns
+    -------
+    int
+        The seed.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Unless ``text`` is a non-negative integer (what ``numpy.random.default_rng`` accepts).
+    """
+    try:
+        seed = int(text.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if seed < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {seed}")
+    return seed
 
 
 def formulation_name(text: str) -> str:
