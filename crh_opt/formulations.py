@@ -182,12 +182,14 @@ TEAM = Formulation(
     team=True,
     default_solver="rollout",
 )
-# The toolkit's best formulation, chosen by measurement (reports/formulations.md).
+# The toolkit's best formulation, chosen by measurement: `team` since it beat `lookahead-visits`
+# on 2-vehicle families against the exhaustive bound and holds at team scale
+# (reports/scale.md; reports/formulations.md has the earlier study that chose lookahead-visits).
 RECOMMENDED = dataclasses.replace(
-    LOOKAHEAD_VISITS,
+    TEAM,
     name="recommended",
-    description="The toolkit's best measured formulation: currently `lookahead-visits` "
-    "(see reports/formulations.md).",
+    description="The toolkit's best measured formulation: currently `team` "
+    "(see reports/scale.md).",
 )
 
 

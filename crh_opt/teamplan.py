@@ -86,6 +86,13 @@ from crh_opt import teamplan_kernels as kern
 from crh_opt.objective import TargetArrays
 
 
+# Iterated local search defaults (`plan_routes`): rounds per call, extra rounds from cold,
+# most targets removed per round.
+DEFAULT_RESTARTS = 8
+DEFAULT_COLD_RESTARTS = 64
+DEFAULT_RUIN = 8
+
+
 class TeamArrays(NamedTuple):
     """Everything the team-plan kernels read, as float64/int64 contiguous arrays.
 
@@ -411,6 +418,10 @@ def plan_routes(
     passes: int = 50,
     tolerance: float = 1e-6,
     neighbours: int = 10,
+    restarts: int = DEFAULT_RESTARTS,
+    cold_restarts: int = DEFAULT_COLD_RESTARTS,
+    ruin: int = DEFAULT_RUIN,
+    threshold: float = 0.0,
 ) -> TeamPlan:
     """Routes for ``teams`` by construction and local search (module docstring).
 
@@ -430,21 +441,57 @@ def plan_routes(
     neighbours : int
         Size of each target's list of nearest targets, which restricts the moves between
         routes (module docstring).
+    restarts : int
+        Ruin-and-recreate rounds after the local search (0: none).
+    cold_restarts : int
+        Extra rounds when the plan starts cold: no warm route holds a present target.
+    ruin : int
+        Most targets removed in a round (at least 1 is).
+    threshold : float
+        Record-to-record acceptance: a round's plan is kept as the next round's start while it
+        is within this fraction of the best value found; 0 keeps only plans as good as the best.
 
     Returns
     -------
     TeamPlan
         The plan, its value and the number of moves evaluated.
     """
+    if restarts < 0 or cold_restarts < 0:
+        raise ValueError("restarts and cold_restarts must be >= 0")
+    if ruin < 1:
+        raise ValueError("ruin must be >= 1")
+    if not threshold >= 0.0:
+        raise ValueError("threshold must be >= 0")
     a = _normalized(arrays)
     t = _i64_2d(teams)
+    n = a.y.shape[0]
     warm = _routes_for(warm_routes, t.shape[0])
-    routes, evals, _built = kern.local_search(a, t, warm, int(passes), float(tolerance),
-                                              int(neighbours))
+    rounds = int(restarts)
+    if not ((warm >= 0) & (warm < n)).any():
+        rounds += int(cold_restarts)
+    rounds = rounds if n > 1 and passes > 0 else 0
+    noise = _round_noise(a, t.shape[0], rounds)
+    routes, evals, _built, _wins = kern.local_search(
+        a, t, warm, int(passes), float(tolerance), int(neighbours), noise, int(ruin),
+        float(threshold))
     routes = np.ascontiguousarray(routes)
     return TeamPlan(
         teams=t.copy(), routes=routes, value=plan_value(a, t, routes), evaluations=int(evals)
     )
+
+
+def _round_noise(a: TeamArrays, teams: int, rounds: int) -> np.ndarray:
+    """Uniforms driving the ruin-and-recreate rounds, (rounds, 4 + N).
+
+    From a generator seeded by the problem's size, its time and the round count only: the same
+    inputs give the same rounds, and no global random state is read or changed.
+    """
+    n = a.y.shape[0]
+    if rounds == 0:
+        return np.empty((0, 4 + n))
+    tick = int(round(a.time * 1000.0)) % (1 << 31)
+    rng = np.random.default_rng([0x7EA3, n, teams, tick, rounds])
+    return np.ascontiguousarray(rng.random((rounds, 4 + n)))
 
 
 def rollout_values(

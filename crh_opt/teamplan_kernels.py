@@ -384,9 +384,18 @@ def _ceiling(A: TeamArrays, leg0: np.ndarray, j: int) -> float:
 
 
 @nb.njit(cache=True)
+def _ceiling_from(model: Model, A: TeamArrays, j: int) -> float:
+    """`_ceiling` from the model's ``leg0``."""
+    return _ceiling(A, model[3], j)
+
+
+@nb.njit(cache=True)
 def local_search(A: TeamArrays, teams: np.ndarray, warm: np.ndarray, passes: int,
-                 tolerance: float, neighbours: int) -> tuple[np.ndarray, int, float]:
-    """Construct from ``warm`` then improve; returns (routes, evaluations, construction value)."""
+                 tolerance: float, neighbours: int, noise: np.ndarray, ruin: int,
+                 threshold: float) -> tuple[np.ndarray, int, float, int]:
+    """Construct from ``warm``, improve, then iterate ruin-and-recreate (one round per row of
+    ``noise``, uniforms in [0, 1)); returns (routes, evaluations, construction value, rounds
+    that improved the best plan)."""
     n = A.y.shape[0]
     members, nmem = compact_teams(teams)
     kk, w = members.shape
@@ -431,7 +440,7 @@ def local_search(A: TeamArrays, teams: np.ndarray, warm: np.ndarray, passes: int
         if nmem[k] > 0:
             _refresh(A, S, Wk, k)
     if nmem.sum() == 0:
-        return routes[:, :n], 0, 0.0
+        return routes[:, :n], 0, 0.0, 0
     # Candidates for insertion: targets that can still be worth more than `tolerance`, best first.
     ceil = np.empty(n)
     for j in range(n):
@@ -447,9 +456,20 @@ def local_search(A: TeamArrays, teams: np.ndarray, warm: np.ndarray, passes: int
     built = 0.0
     for k in range(kk):
         built += pre_v[k, lens[k]]
+    _improve(A, S, Wk, cand[:ncand], passes)
+    wins = 0
+    if noise.shape[0] > 0 and ncand > 0:
+        wins = _iterate(A, S, Wk, cand[:ncand], passes, noise, ruin, threshold)
+    return routes[:, :n], Wk[5][0], built, wins
+
+
+@nb.njit(cache=True)
+def _improve(A: TeamArrays, S: State, Wk: State, cand: np.ndarray, passes: int) -> None:
+    """Improvement passes until one finds nothing or ``passes`` are done."""
+    pre_v, lens = S[5], S[3]
     for _ in range(passes):
         slack = _slack(pre_v, lens)
-        improved = _insert_pass(A, S, Wk, slack, cand[:ncand])
+        improved = _insert_pass(A, S, Wk, slack, cand)
         improved |= _remove_pass(A, S, Wk, slack)
         improved |= _relocate_pass(A, S, Wk, slack)
         improved |= _swap_pass(A, S, Wk, slack)
@@ -458,7 +478,125 @@ def local_search(A: TeamArrays, teams: np.ndarray, warm: np.ndarray, passes: int
         _strip_dead(S)
         if not improved:
             break
-    return routes[:, :n], Wk[5][0], built
+
+
+@hot
+def _total(pre_v: np.ndarray, lens: np.ndarray) -> float:
+    total = 0.0
+    for k in range(lens.shape[0]):
+        total += pre_v[k, lens[k]]
+    return total
+
+
+@nb.njit(cache=True)
+def _restore(A: TeamArrays, S: State, Wk: State, saved: np.ndarray, saved_lens: np.ndarray) -> None:
+    """Put the routes back to ``saved`` (every route is re-applied, so ``where`` is exact)."""
+    nmem = S[1]
+    for k in range(saved_lens.shape[0]):
+        if nmem[k] > 0:
+            _apply(A, S, Wk, k, saved[k], saved_lens[k])
+
+
+@nb.njit(cache=True)
+def _iterate(A: TeamArrays, S: State, Wk: State, cand: np.ndarray, passes: int,
+             noise: np.ndarray, ruin: int, threshold: float) -> int:
+    """Iterated local search by ruin and recreate (module docstring of `crh_opt.teamplan`).
+
+    Round r: seed = the routed target picked by ``noise[r, 0]``; remove up to
+    ``1 + noise[r, 1] * ruin`` targets as strings (one per route, the routes met in order of
+    distance from the seed, each string containing the target met, its length and offset from
+    ``noise[r, 2]``); reinsert the removed targets (order from ``noise[r, 3]``: by ceiling, by
+    distance from the seed either way, or by ``noise[r, 4:]`` keys) and then the other
+    candidates by best insertion; improve. The best plan is kept; the current plan is kept if
+    within ``threshold`` (relative) of the best, else reset to the best.
+    """
+    routes, lens, pre_v, where, at, model = S[2], S[3], S[5], S[8], S[9], S[7]
+    dd = model[4]
+    kk, width = routes.shape
+    n = where.shape[0]
+    best_r = routes.copy()
+    best_l = lens.copy()
+    best_v = _total(pre_v, lens)
+    scratch = Wk[2]
+    touched = np.zeros(kk, dtype=np.bool_)
+    removed = np.empty(n, dtype=np.int64)
+    order = np.empty(n + cand.shape[0], dtype=np.int64)
+    is_removed = np.zeros(n, dtype=np.bool_)
+    keys = np.empty(n)
+    wins = 0
+    for r in range(noise.shape[0]):
+        u = noise[r]
+        nrouted = 0
+        for k in range(kk):
+            nrouted += lens[k]
+        if nrouted == 0:
+            break
+        # Seed: the pick-th routed target, routes in order.
+        pick = min(int(u[0] * nrouted), nrouted - 1)
+        seed = -1
+        for k in range(kk):
+            if pick < lens[k]:
+                seed = routes[k, pick]
+                break
+            pick -= lens[k]
+        want = min(1 + int(u[1] * ruin), nrouted)
+        near = np.argsort(dd[seed], kind="mergesort")
+        touched[:] = False
+        nrem = 0
+        for b in near:
+            if nrem >= want:
+                break
+            k = where[b]
+            if k < 0 or touched[k]:
+                continue
+            touched[k] = True
+            ln = lens[k]
+            ls = min(ln, want - nrem, 1 + int(u[2] * (want - nrem)))
+            p0 = min(max(at[b] - int(u[2] * ls), 0), ln - ls)
+            for c in range(ls):
+                removed[nrem] = routes[k, p0 + c]
+                nrem += 1
+            _copy(scratch, 0, routes[k], 0, p0)
+            _copy(scratch, p0, routes[k], p0 + ls, ln - p0 - ls)
+            _apply(A, S, Wk, k, scratch, ln - ls)
+        # Recreate: the removed targets first, in the round's order, then every candidate.
+        mode = int(u[3] * 4.0)
+        for c in range(nrem):
+            x = removed[c]
+            if mode == 0:
+                keys[c] = -_ceiling_from(model, A, x)
+            elif mode == 1:
+                keys[c] = dd[seed, x]
+            elif mode == 2:
+                keys[c] = -dd[seed, x]
+            else:
+                keys[c] = u[4 + (x % (u.shape[0] - 4))] if u.shape[0] > 4 else 0.0
+        perm = np.argsort(keys[:nrem], kind="mergesort")
+        no = 0
+        for c in range(nrem):
+            order[no] = removed[perm[c]]
+            is_removed[removed[perm[c]]] = True
+            no += 1
+        for x in cand:
+            if not is_removed[x]:
+                order[no] = x
+                no += 1
+        for c in range(nrem):
+            is_removed[removed[c]] = False
+        _insert_pass(A, S, Wk, _slack(pre_v, lens), order[:no])
+        _improve(A, S, Wk, cand, passes)
+        v = _total(pre_v, lens)
+        if v > best_v + _slack(pre_v, lens):
+            best_v = v
+            for k in range(kk):
+                _copy(best_r[k], 0, routes[k], 0, width)
+            best_l[:] = lens
+            wins += 1
+        elif v < best_v - threshold * abs(best_v):
+            _restore(A, S, Wk, best_r, best_l)
+    if _total(pre_v, lens) < best_v:
+        _restore(A, S, Wk, best_r, best_l)
+    return wins
 
 
 @hot

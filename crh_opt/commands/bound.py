@@ -23,9 +23,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_scenario(parser)
     parser.add_argument("--method", default="all", choices=[*BOUNDS, "all"],
                         help="bound method (default: all)")
-    parser.add_argument("--time-limit", type=float, default=60.0, metavar="S",
+    parser.add_argument("--time-limit", type=float, default=None, metavar="S",
                         help="seconds for the exhaustive search and for the LP solver before "
-                             "they report status time_limit (default 60)")
+                             "they report status time_limit (default: none; searches stop on work "
+                             "limits, so results do not depend on the machine's load)")
     parser.add_argument("--feasible-time", type=float, default=None, metavar="S",
                         help="seconds for the feasible-sequence heuristic (default: the "
                              "method's)")
@@ -54,7 +55,7 @@ def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
         Option values for `crh_opt.bounding.compute_bound`.
     """
     limit = args.time_limit
-    if not (math.isfinite(limit) and limit > 0):
+    if limit is not None and not (math.isfinite(limit) and limit > 0):
         raise OptionError(f"--time-limit must be a number of seconds > 0, got {limit:g}")
     out: dict[str, Any] = {}
     if args.feasible_time is not None:
@@ -62,7 +63,8 @@ def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
             raise OptionError("--feasible-time must be a number of seconds > 0")
         out["feasible_time"] = args.feasible_time
     if method in ("exhaustive", "lp"):
-        out["time_limit"] = limit
+        if limit is not None:
+            out["time_limit"] = limit
     if method == "exhaustive":
         if args.max_targets is not None:
             if args.max_targets < 1:
