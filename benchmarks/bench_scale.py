@@ -38,18 +38,24 @@ from crh_opt.solving import make_solver
 from crh_opt.sweep import code_version, expand, read_rows, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
-BASELINES = ("routing", "assignment")
-# family -> (missions, CRH formulations to run, baselines, bound for 2-vehicle families)
-QUALITY: dict[str, tuple[int, tuple[str, ...], tuple[str, ...], str | None]] = {
-    "m2n1": (30, ("team", "recommended"), BASELINES, "exhaustive"),
-    "m2n8": (30, ("team", "recommended"), BASELINES, "exhaustive"),
-    "m2n12": (30, ("team",), BASELINES, "exhaustive"),
-    "m4n16": (30, ("team",), BASELINES, None),
-    "m4n16-emerging-failures": (30, ("team",), BASELINES, None),
-    "m10n50": (30, ("team",), BASELINES, None),
-    "m10n50-emerging-failures": (30, ("team",), BASELINES, None),
-    "m50n200": (5, ("team",), ("routing",), None),
-    "m50n200-emerging-failures": (5, ("team",), ("routing",), None),
+# The routing policy's cheapest setting (first solution, no local search): what fits at m50n200.
+FAST_ROUTING = "routing:solution_limit=1,gls_solutions=0,neighbors=10"
+# family -> (method -> missions, bound for the 2-vehicle families). A method is a formulation
+# (the CRH controller with its default solver) or a baseline policy. The assignment policy
+# takes ~25 s per m10n50 mission and the routing policy's default search ~185 s per m50n200
+# plan, so those get fewer missions or the routing policy's first-solution setting.
+QUALITY: dict[str, tuple[dict[str, int], str | None]] = {
+    "m2n1": ({"team": 30, "lookahead-visits": 30, "routing": 30, "assignment": 30},
+             "exhaustive"),
+    "m2n8": ({"team": 30, "lookahead-visits": 30, "routing": 30, "assignment": 30},
+             "exhaustive"),
+    "m2n12": ({"team": 30, "routing": 30, "assignment": 30}, "exhaustive"),
+    "m4n16": ({"team": 30, "routing": 30, "assignment": 30}, None),
+    "m4n16-emerging-failures": ({"team": 30, "routing": 30, "assignment": 30}, None),
+    "m10n50": ({"team": 30, "routing": 30, "assignment": 10}, None),
+    "m10n50-emerging-failures": ({"team": 30, "routing": 30, "assignment": 10}, None),
+    "m50n200": ({"team": 5, FAST_ROUTING: 5}, None),
+    "m50n200-emerging-failures": ({"team": 5, FAST_ROUTING: 5}, None),
 }
 # Sizes for the P_k timing: (family, missions timed).
 TIMING = (("m2n4", 5), ("m4n16", 3), ("m10n50", 3), ("m50n200", 1))
@@ -58,10 +64,14 @@ TIMING = (("m2n4", 5), ("m4n16", 3), ("m10n50", 3), ("m50n200", 1))
 def quality(quick: bool, workers: int, out: Path) -> list[dict[str, Any]]:
     """Run (or resume) the quality sweep and return its rows for this code version."""
     tasks = []
-    for fam, (n, forms, bases, bound) in QUALITY.items():
-        seeds = range(3 if quick else n)
-        tasks += expand([fam], seeds, formulations=list(forms), policies=["crh"], bound=bound)
-        tasks += expand([fam], seeds, formulations=["paper"], policies=list(bases), bound=None)
+    for fam, (methods, bound) in QUALITY.items():
+        for method, n in methods.items():
+            seeds = range(min(n, 3) if quick else n)
+            if method.split(":")[0] in ("routing", "assignment"):
+                tasks += expand([fam], seeds, formulations=["paper"], policies=[method])
+            else:
+                tasks += expand([fam], seeds, formulations=[method], policies=["crh"],
+                                bound=bound)
     run_sweep(tasks, out, workers=workers, progress=sys.stderr.isatty())
     version = code_version()
     keys = {t.key(version) for t in tasks}
@@ -69,7 +79,14 @@ def quality(quick: bool, workers: int, out: Path) -> list[dict[str, Any]]:
 
 
 def _label(row: dict[str, Any]) -> str:
-    return row["formulation"] if row["policy"] == "crh" else row["policy"]
+    if row["policy"] == "crh":
+        return str(row["formulation"])
+    return "routing (first solution)" if row["policy"] == FAST_ROUTING else str(row["policy"])
+
+
+def _paired_mean(methods: dict[str, dict[int, dict[str, Any]]], base: str) -> float:
+    shared = [s for s in methods[base] if s in methods.get("team", methods[base])]
+    return statistics.fmean(methods[base][s]["reward"] for s in shared)
 
 
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -82,10 +99,9 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         methods = by.get(fam)
         if not methods:
             continue
-        bases = [b for b in BASELINES if b in methods]
-        best = max(bases, key=lambda b: statistics.fmean(r["reward"] for r in
-                                                         methods[b].values()))
-        base_mean = statistics.fmean(r["reward"] for r in methods[best].values())
+        bases = [b for b in methods if b.startswith(("routing", "assignment"))]
+        # The best baseline: highest mean reward on the missions it shares with the team run.
+        best = max(bases, key=lambda b, ms=methods: _paired_mean(ms, b))
         worst_seed = min(methods[best], key=lambda s: methods[best][s]["reward"])
         for name, runs in methods.items():
             seeds = sorted(runs)
@@ -93,10 +109,16 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             bounds = [runs[s].get("reward_ratio") for s in seeds]
             paired = [runs[s]["reward"] / methods[best][s]["reward"] for s in seeds
                       if s in methods[best] and methods[best][s]["reward"] > 0]
+            shared = [s for s in seeds if s in methods[best]]
+            mean_shared = statistics.fmean(runs[s]["reward"] for s in shared) if shared else None
+            base_shared = (statistics.fmean(methods[best][s]["reward"] for s in shared)
+                           if shared else None)
             out.append({
                 "family": fam, "method": name, "missions": len(seeds),
                 "mean_reward": statistics.fmean(rewards),
-                "ratio_to_best_baseline_mean": statistics.fmean(rewards) / base_mean,
+                "paired_missions": len(shared),
+                "ratio_to_best_baseline_mean": (mean_shared / base_shared
+                                                if mean_shared and base_shared else None),
                 "best_baseline": best,
                 "on_baseline_worst_mission": (runs[worst_seed]["reward"]
                                               / methods[best][worst_seed]["reward"]
@@ -163,25 +185,27 @@ def peak_memory_mb(fam: str, seed: int = 0) -> float:
 def solver_check(quick: bool) -> list[dict[str, Any]]:
     """The default solver of each formulation against stronger settings, on mission reward."""
     variants = {
-        "team": [("rollout", {}), ("rollout", {"candidates": 8, "passes": 4})],
-        "recommended": [("grid", {}), ("grid", {"resolution": 180}), ("multistart", {})],
+        ("team", "m2n8"): [("rollout", {}), ("rollout", {"candidates": 8, "passes": 4}),
+                           ("grid", {})],
+        ("team", "m4n16"): [("rollout", {}), ("rollout", {"candidates": 8, "passes": 4})],
+        ("team", "m10n50"): [("rollout", {}), ("rollout", {"candidates": 8, "passes": 4})],
+        ("lookahead-visits", "m2n8"): [("grid", {}), ("grid", {"resolution": 180}),
+                                       ("multistart", {})],
     }
-    fams = {"team": ["m2n8", "m4n16", "m10n50"], "recommended": ["m2n8"]}
     out = []
-    for form, solvers in variants.items():
-        for fam in fams[form]:
-            seeds = range(2 if quick else 10)
-            means = []
-            for solver, opts in solvers:
-                rewards = [crh_opt.simulate(get_family(fam).generate(s), solver=solver,
-                                            solver_options=opts, formulation=form,
-                                            seed=s).total_reward for s in seeds]
-                means.append((solver, opts, statistics.fmean(rewards)))
-            best = max(v for _, _, v in means)
-            for solver, opts, v in means:
-                out.append({"formulation": form, "family": fam, "solver": solver,
-                            "options": opts, "missions": len(seeds), "mean_reward": v,
-                            "loss_vs_best": 1.0 - v / best if best > 0 else 0.0})
+    for (form, fam), solvers in variants.items():
+        seeds = range(2 if quick else 10)
+        means = []
+        for solver, opts in solvers:
+            rewards = [crh_opt.simulate(get_family(fam).generate(s), solver=solver,
+                                        solver_options=opts, formulation=form,
+                                        seed=s).total_reward for s in seeds]
+            means.append((solver, opts, statistics.fmean(rewards)))
+        best = max(v for _, _, v in means)
+        for solver, opts, v in means:
+            out.append({"formulation": form, "family": fam, "solver": solver,
+                        "options": opts, "missions": len(seeds), "mean_reward": v,
+                        "loss_vs_best": 1.0 - v / best if best > 0 else 0.0})
     return out
 
 
@@ -217,7 +241,7 @@ def plot(timing: list[dict[str, Any]], summary: list[dict[str, Any]], path: Path
     methods = sorted({s["method"] for s in summary})
     width = 0.8 / max(len(methods), 1)
     for k, meth in enumerate(methods):
-        vals = [next((s["ratio_to_best_baseline_mean"] for s in summary
+        vals = [next((s["ratio_to_best_baseline_mean"] or math.nan for s in summary
                       if s["family"] == f and s["method"] == meth), math.nan) for f in fams]
         ax2.bar(np.arange(len(fams)) + k * width, vals, width, label=meth)
     ax2.axhline(1.0, color="k", lw=0.8)
@@ -241,10 +265,10 @@ def targets(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
 
     for fam in ("m4n16", "m10n50", "m50n200"):
         s = get(fam, "team")
-        if s:
+        if s and s["ratio_to_best_baseline_mean"] is not None:
             worst = s["on_baseline_worst_mission"]
             out.append((f"{fam}: team mean >= 1.00x best baseline ({s['best_baseline']})",
-                        f"{s['ratio_to_best_baseline_mean']:.3f} over {s['missions']}",
+                        f"{s['ratio_to_best_baseline_mean']:.3f} over {s['paired_missions']}",
                         s["ratio_to_best_baseline_mean"] >= 1.0))
             out.append((f"{fam}: team >= 0.97x on the baseline's worst mission",
                         "-" if worst is None else f"{worst:.3f}",
@@ -252,7 +276,7 @@ def targets(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
     for fam in ("m4n16-emerging-failures", "m10n50-emerging-failures",
                 "m50n200-emerging-failures"):
         s = get(fam, "team")
-        if s:
+        if s and s["ratio_to_best_baseline_mean"] is not None:
             out.append((f"{fam}: team mean >= 1.10x best baseline ({s['best_baseline']})",
                         f"{s['ratio_to_best_baseline_mean']:.3f}",
                         s["ratio_to_best_baseline_mean"] >= 1.10))
@@ -324,14 +348,15 @@ def markdown(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
         "",
         "## Reward per family",
         "",
-        "| family | method | missions | mean reward | / best baseline (mean) | on its worst "
-        "mission | worst paired | wins | / ES bound (worst, mean) | median mission s |",
+        "| family | method | missions | mean reward | / best baseline (paired means) | on its "
+        "worst mission | worst paired | wins | / ES bound (worst, mean) | median mission s |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summary:
         lines.append(
             f"| {s['family']} | {s['method']} | {s['missions']} | {s['mean_reward']:.1f} | "
-            f"{f(s['ratio_to_best_baseline_mean'])} ({s['best_baseline']}) | "
+            f"{f(s['ratio_to_best_baseline_mean'])} ({s['best_baseline']}, "
+            f"{s['paired_missions']} paired) | "
             f"{f(s['on_baseline_worst_mission'])} | {f(s['paired_ratio_min'])} | "
             f"{s['wins_vs_best_baseline']}/{s['missions']} | "
             f"{f(s['bound_ratio_min'])}, {f(s['bound_ratio_mean'])} | "
@@ -371,7 +396,9 @@ def main(argv: list[str] | None = None) -> int:
     timing = [pk_times("recommended", None, "m2n4", 5)]
     for fam, n in TIMING:
         timing.append(pk_times("team", None, fam, n))
-    timing.append(pk_times("paper", None, "m2n4", 5))
+    for fam, n in TIMING[:2]:
+        timing.append(pk_times("lookahead-visits", None, fam, 1 if fam != "m2n4" else n))
+        timing.append(pk_times("paper", None, fam, n))
     solvers = solver_check(args.quick)
     memory = None if args.no_memory else peak_memory_mb("m50n200")
     checks = targets(summary, timing, solvers, memory)

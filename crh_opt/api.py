@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from typing_extensions import override
 
 from crh_opt.controller import CRHController, Policy
 from crh_opt.formulations import get_formulation
@@ -180,15 +181,16 @@ def plan(
     return problem, make_solver(solver, solver_options, solver_rng).solve(problem)
 
 
-class _LazySolver:
+class _LazySolver(Solver):
     """A registered solver built on its first use (the fallback is rarely needed)."""
 
     def __init__(self, name: str) -> None:
         self.name = name
         self._solver: Solver | None = None
 
+    @override
     def solve(self, problem: PkProblem) -> SolveResult:
-        """Build the solver if needed and solve ``problem`` (`crh_opt.solving.Solver`)."""
+        """Build the solver on first use, then solve."""
         if self._solver is None:
             self._solver = make_solver(self.name)
         return self._solver.solve(problem)

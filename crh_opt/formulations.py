@@ -67,6 +67,12 @@ class Formulation:
         Local-search passes per step (a work bound, so results never depend on machine load).
     team_tolerance : float
         Targets that can pay at most this before their reward is spent are left out of plans.
+    team_restarts : int
+        Ruin-and-recreate rounds of the team plan per step (`crh_opt.teamplan.plan_routes`).
+    team_cold_restarts : int
+        Extra rounds when the plan starts cold (no warm route).
+    team_ruin : int
+        Most targets removed per round (>= 1).
     default_solver : str
         The solver used when none is named (``rollout`` for the team formulation).
     """
@@ -87,6 +93,9 @@ class Formulation:
     team_step: float = 1.0
     team_passes: int = 50
     team_tolerance: float = 1e-6
+    team_restarts: int = 24
+    team_cold_restarts: int = 128
+    team_ruin: int = 8
     default_solver: str = "grid"
 
     def __post_init__(self) -> None:
@@ -118,6 +127,12 @@ class Formulation:
             raise OptionError(f"formulation {self.name}: team_passes must be >= 0")
         if not self.team_tolerance >= 0.0:
             raise OptionError(f"formulation {self.name}: team_tolerance must be >= 0")
+        if self.team_restarts < 0:
+            raise OptionError(f"formulation {self.name}: team_restarts must be >= 0")
+        if self.team_cold_restarts < 0:
+            raise OptionError(f"formulation {self.name}: team_cold_restarts must be >= 0")
+        if self.team_ruin < 1:
+            raise OptionError(f"formulation {self.name}: team_ruin must be >= 1")
 
     def action_horizon(self, horizon: float, commit_range: float) -> float:
         """Action horizon h_k from the planning horizon H_k, rule (13).

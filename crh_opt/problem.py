@@ -333,7 +333,8 @@ def build_problem(
             targets, positions, speeds, float(state.time), scenario.mission_time, vi, tj,
             team_size=formulation.team_size, step=formulation.team_step,
             passes=formulation.team_passes, tolerance=formulation.team_tolerance,
-            previous=previous.team if previous is not None else None)
+            restarts=formulation.team_restarts, cold_restarts=formulation.team_cold_restarts,
+            ruin=formulation.team_ruin, previous=previous.team if previous is not None else None)
         return PkProblem(
             time=float(state.time), horizon=team.step, action_horizon=team.step,
             positions=positions, speeds=speeds, headings=np.array(state.headings[vi], dtype=float),

@@ -20,6 +20,9 @@ import numpy as np
 
 from crh_opt.objective import TargetArrays
 from crh_opt.teamplan import (
+    DEFAULT_COLD_RESTARTS,
+    DEFAULT_RESTARTS,
+    DEFAULT_RUIN,
     TeamArrays,
     TeamPlan,
     form_teams,
@@ -100,6 +103,9 @@ def team_context(
     passes: int,
     tolerance: float,
     previous: TeamContext | None = None,
+    restarts: int = DEFAULT_RESTARTS,
+    cold_restarts: int = DEFAULT_COLD_RESTARTS,
+    ruin: int = DEFAULT_RUIN,
 ) -> TeamContext:
     """Form teams and plan their routes at t_k, warm-started from the previous step's plan.
 
@@ -125,6 +131,9 @@ def team_context(
         Targets worth at most this are not inserted.
     previous : TeamContext, optional
         The previous step's context (its teams and routes seed this step's).
+    restarts, cold_restarts, ruin : int
+        Ruin-and-recreate rounds (warm, extra when cold) and most targets removed per round
+        (`crh_opt.teamplan.plan_routes`).
 
     Returns
     -------
@@ -144,6 +153,7 @@ def team_context(
         target_map = np.array([tmap.get(int(t), -1) for t in previous.target_index],
                               dtype=np.int64)
         warm = remap_routes(prev_teams, previous.plan.routes, teams, target_map)
-    plan = plan_routes(arrays, teams, warm, passes=passes, tolerance=tolerance)
+    plan = plan_routes(arrays, teams, warm, passes=passes, tolerance=tolerance,
+                       restarts=restarts, cold_restarts=cold_restarts, ruin=ruin)
     return TeamContext(arrays=arrays, plan=plan, step=float(step),
                        vehicle_index=np.array(vehicle_index), target_index=np.array(target_index))

@@ -85,11 +85,10 @@ from numpy.typing import ArrayLike
 from crh_opt import teamplan_kernels as kern
 from crh_opt.objective import TargetArrays
 
-
 # Iterated local search defaults (`plan_routes`): rounds per call, extra rounds from cold,
 # most targets removed per round.
-DEFAULT_RESTARTS = 8
-DEFAULT_COLD_RESTARTS = 64
+DEFAULT_RESTARTS = 24
+DEFAULT_COLD_RESTARTS = 128
 DEFAULT_RUIN = 8
 
 
@@ -489,7 +488,7 @@ def _round_noise(a: TeamArrays, teams: int, rounds: int) -> np.ndarray:
     n = a.y.shape[0]
     if rounds == 0:
         return np.empty((0, 4 + n))
-    tick = int(round(a.time * 1000.0)) % (1 << 31)
+    tick = round(a.time * 1000.0) % (1 << 31)
     rng = np.random.default_rng([0x7EA3, n, teams, tick, rounds])
     return np.ascontiguousarray(rng.random((rounds, 4 + n)))
 

@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING, Any
 import numba as nb
 import numpy as np
 
+from crh_opt.kernels import capture_probability_scalar, reward_scalar
+
 if TYPE_CHECKING:
     from crh_opt.teamplan import TeamArrays
 
@@ -48,20 +50,10 @@ def _copy(dst: np.ndarray, d0: int, src: np.ndarray, s0: int, n: int) -> None:
 State = tuple[Any, ...]
 
 
-@nb.njit(cache=True)
-def reward_at(t: float, r_max: float, deadline: float, alpha: float, beta: float) -> float:
-    """R_j(t) of `crh_opt.reward.reward` for one target."""
-    if t <= deadline:
-        return r_max * (1.0 - alpha * t / deadline)
-    return r_max * (1.0 - alpha) * math.exp(-beta * (t - deadline))
-
-
-@nb.njit(cache=True)
-def probability_at(d: float, d_star: float, p_max: float, p_min: float, decay: float) -> float:
-    """p(d) of `crh_opt.capture.capture_probability` for one pair."""
-    if d < d_star:
-        return p_max
-    return p_min + (p_max - p_min) * math.exp(-decay * (d - d_star))
+# The one compiled reward and capture probability (crh_opt.kernels), under the names the
+# kernels below use.
+reward_at = reward_scalar
+probability_at = capture_probability_scalar
 
 
 @nb.njit(cache=True)
@@ -220,11 +212,7 @@ def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarr
         for m in range(nm):
             if times[m] < tau:
                 times[m] = tau
-        r_max, deadline, alpha, beta = rp[j, 0], rp[j, 1], rp[j, 2], rp[j, 3]
-        if tau <= deadline:
-            r = r_max * (1.0 - alpha * tau / deadline)
-        else:
-            r = r_max * (1.0 - alpha) * math.exp(-beta * (tau - deadline))
+        r = reward_scalar(tau, rp[j, 0], rp[j, 1], rp[j, 2], rp[j, 3])
         total += r * prob[k, j, lead]
         loc = j
     return total, True
@@ -393,9 +381,11 @@ def _ceiling_from(model: Model, A: TeamArrays, j: int) -> float:
 def local_search(A: TeamArrays, teams: np.ndarray, warm: np.ndarray, passes: int,
                  tolerance: float, neighbours: int, noise: np.ndarray, ruin: int,
                  threshold: float) -> tuple[np.ndarray, int, float, int]:
-    """Construct from ``warm``, improve, then iterate ruin-and-recreate (one round per row of
-    ``noise``, uniforms in [0, 1)); returns (routes, evaluations, construction value, rounds
-    that improved the best plan)."""
+    """Construct from ``warm``, improve, then ruin and recreate (`_iterate`).
+
+    One round per row of ``noise`` (uniforms in [0, 1)); returns (routes, evaluations,
+    construction value, rounds that improved the best plan).
+    """
     n = A.y.shape[0]
     members, nmem = compact_teams(teams)
     kk, w = members.shape

@@ -43,8 +43,9 @@ from typing import Any
 import networkx as nx
 import numpy as np
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+from typing_extensions import override
 
-from crh_opt.controller import Decision
+from crh_opt.controller import Decision, Policy
 from crh_opt.errors import OptionError
 from crh_opt.plugins import PolicySpec
 from crh_opt.reward import reward
@@ -63,7 +64,7 @@ Route = tuple[int, ...]
 Team = tuple[int, ...]
 
 
-class RoutingPolicy:
+class RoutingPolicy(Policy):
     """Team orienteering with decaying rewards, solved with OR-Tools and re-planned at events.
 
     Parameters
@@ -190,19 +191,12 @@ class RoutingPolicy:
         }
 
     # -- the Policy protocol -------------------------------------------------------------------
+    @override
     def decide(self, state: MissionState) -> Decision:
         """Re-plan if an event changed the mission, then fly every team's next visit.
 
-        Parameters
-        ----------
-        state : MissionState
-            The current mission state.
-
-        Returns
-        -------
-        Decision
-            Headings, and a finite ``duration`` while someone loiters or approaches its hold
-            circle (infinite otherwise: the plan holds until the next event).
+        ``duration`` is finite while someone loiters or approaches its hold circle, infinite
+        otherwise (the plan holds until the next event).
         """
         started = time.perf_counter()
         headings = np.array(state.headings, dtype=float)

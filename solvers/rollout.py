@@ -27,9 +27,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from typing_extensions import override
 
 from crh_opt.problem import PkProblem
-from crh_opt.solving import SolveResult, make_result
+from crh_opt.solving import Solver, SolveResult, make_result
 from solvers.options import require
 
 
@@ -56,7 +57,7 @@ class RolloutOptions:
         require(self.passes >= 1, "rollout", "passes must be >= 1")
 
 
-class RolloutSolver:
+class RolloutSolver(Solver):
     """One-vehicle-at-a-time rollout over target-pointing headings (module docstring).
 
     Parameters
@@ -70,19 +71,9 @@ class RolloutSolver:
     def __init__(self, options: RolloutOptions | None = None) -> None:
         self.options = options or RolloutOptions()
 
+    @override
     def solve(self, problem: PkProblem) -> SolveResult:
-        """Solve P_k by rollout; ``info`` has ``base_objective``, ``sweeps`` and ``changes``.
-
-        Parameters
-        ----------
-        problem : PkProblem
-            The problem.
-
-        Returns
-        -------
-        SolveResult
-            The best heading vector found and its stats.
-        """
+        """Solve P_k by rollout; ``info`` has ``base_objective``, ``sweeps`` and ``changes``."""
         started = time.perf_counter()
         start_evals = problem.evaluations
         base = self.base_headings(problem)

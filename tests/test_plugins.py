@@ -82,7 +82,7 @@ def test_a_broken_plugin_is_reported_as_broken(tmp_path: Path) -> None:
     (info / "entry_points.txt").write_text("[crh_opt.test_broken]\nbad = no_such_module:X\n")
     sys.path.insert(0, str(tmp_path))
     try:
-        with pytest.raises(OptionError, match="'bad'.*failed to load.*ModuleNotFoundError"):
+        with pytest.raises(OptionError, match=r"'bad'.*failed to load.*ModuleNotFoundError"):
             Registry("widget", "crh_opt.test_broken").lookup("bad")
     finally:
         sys.path.remove(str(tmp_path))

@@ -87,7 +87,7 @@ def test_plans_are_warm_started_and_teams_kept() -> None:
     class Spy:
         name = "crh"
 
-        def decide(self, state):  # noqa: ANN001, ANN202 - a test double
+        def decide(self, state):
             d = ctl.decide(state)
             if d.problem is not None and d.problem.team is not None:
                 teams = d.problem.team.plan.teams
@@ -126,7 +126,7 @@ def test_solvers_that_do_not_fit_are_refused_up_front(capsys: pytest.CaptureFixt
     sc = get_family("m4n16").generate(0)
     with pytest.raises(OptionError, match="solver ipopt does not support formulation 'team'"):
         crh_opt.simulate(sc, solver="ipopt", formulation="team")
-    with pytest.raises(OptionError, match="solvers that do: .*rollout"):
+    with pytest.raises(OptionError, match=r"solvers that do: .*rollout"):
         crh_opt.simulate(sc, solver="ipopt", formulation="team")
     with pytest.raises(OptionError, match="solver rollout does not support"):
         crh_opt.plan(sc, solver="rollout", formulation="paper")

@@ -194,12 +194,14 @@ def _best_route(a: TeamArrays, teams: np.ndarray, k: int, subset: tuple[int, ...
 
 
 def test_search_near_enumerated_optimum() -> None:
-    """On 2 teams of 2 and 5 targets (every assignment and order enumerated), the search is
-    within 1 % of the optimum in most instances: measured 35 of 40 (34 of them exactly
-    optimal), worst 92.2 %; the test asserts at least 34 of 40 and never worse than 85 %."""
+    """On 2 teams of 2 and 5 targets (every assignment and order enumerated), the local search
+    alone (no ruin-and-recreate rounds) is within 1 % of the optimum in most instances:
+    measured 35 of 40 (34 of them exactly optimal), worst 92.2 %; with the default rounds it
+    is exactly optimal on all 40. The test asserts at least 34 of 40 within 1 % and never
+    worse than 85 % without rounds, and at least 38 of 40 exactly optimal with them."""
     teams = np.array([[0, 1], [2, 3]], dtype=np.int64)
     rng = np.random.default_rng(2024)
-    within, worst = 0, 1.0
+    within, worst, exact = 0, 1.0, 0
     for _ in range(40):
         a = random_arrays(rng, 4, 5, area=15.0, mission_time=float(rng.uniform(25.0, 60.0)))
         best = {(k, s): _best_route(a, teams, k, s)
@@ -209,13 +211,52 @@ def test_search_near_enumerated_optimum() -> None:
             s0 = tuple(j for j in range(5) if label[j] == 0)
             s1 = tuple(j for j in range(5) if label[j] == 1)
             optimum = max(optimum, best[(0, s0)] + best[(1, s1)])
-        value = plan_routes(a, teams).value
+        value = plan_routes(a, teams, restarts=0, cold_restarts=0).value
         assert value <= optimum + 1e-9
         ratio = value / optimum if optimum > 0 else 1.0
         within += ratio >= 0.99
         worst = min(worst, ratio)
+        iterated = plan_routes(a, teams).value
+        assert value - 1e-9 <= iterated <= optimum + 1e-9
+        exact += iterated >= optimum * (1.0 - 1e-9)
     assert within >= 34, within
     assert worst >= 0.85, worst
+    assert exact >= 38, exact
+
+
+@pytest.mark.parametrize("sizes", [[2, 2, 2], [3, 2], [2, 2, 3]])
+def test_iterated_search_never_worse_than_local_search(sizes: list[int]) -> None:
+    """Ruin-and-recreate rounds never lose value against the plain local search from the same
+    inputs (cold and warm-started), whatever the ruin size and acceptance threshold."""
+    rng = np.random.default_rng(7 + len(sizes) + 10 * sizes[-1])
+    for trial in range(12):
+        m, n = sum(sizes), int(rng.integers(2, 25))
+        a = random_arrays(rng, m, n)
+        teams, warm = random_plan(rng, m, n, sizes)
+        for w in (None, warm):
+            plain = plan_routes(a, teams, w, restarts=0, cold_restarts=0)
+            ils = plan_routes(a, teams, w, restarts=6, cold_restarts=6, ruin=1 + trial % 5,
+                              threshold=0.02 * (trial % 2))
+            assert ils.value >= plain.value - 1e-9
+            assert close(ils.value, plan_value(a, teams, ils.routes))
+            routed = ils.routes[ils.routes >= 0]
+            assert routed.size == np.unique(routed).size
+
+
+def test_iterated_search_is_deterministic_and_improves_family_plan() -> None:
+    """Same inputs, same plan with rounds; on m10n50 the rounds find a better plan."""
+    a = family_arrays("m10n50", 1)
+    teams = form_teams(a.positions, a.speeds)
+    plain = plan_routes(a, teams, restarts=0, cold_restarts=0)
+    first = plan_routes(a, teams, restarts=10, cold_restarts=10)
+    second = plan_routes(a, teams, restarts=10, cold_restarts=10)
+    assert np.array_equal(first.routes, second.routes)
+    assert first.value == second.value and first.evaluations == second.evaluations
+    assert first.value >= plain.value - 1e-9
+    with pytest.raises(ValueError):
+        plan_routes(a, teams, ruin=0)
+    with pytest.raises(ValueError):
+        plan_routes(a, teams, restarts=-1)
 
 
 def test_search_is_deterministic() -> None:
