@@ -32,13 +32,17 @@ def run(args: argparse.Namespace) -> int:
     from crh_opt.commands.common import emit
     from crh_opt.plugins import BOUNDS, FORMULATIONS, POLICIES, SOLVERS
 
+    from crh_opt.families import FAMILIES
+
     lines = ["solvers (--solver NAME --solver-opt KEY=VALUE):"]
     for name, spec in SOLVERS.items():
         opts = ", ".join(f"{f.name}={f.default}" for f in dataclasses.fields(spec.options))
+        fits = [f for f, form in FORMULATIONS.items() if spec.supports(form)]
         lines.append(f"  {name:<12} {spec.summary}; options: {opts or 'none'}")
+        lines.append(f"  {'':<12} formulations: {', '.join(fits) or 'none'}")
     lines.append("formulations (--formulation NAME):")
     for name, form in FORMULATIONS.items():
-        lines.append(f"  {name:<12} {form.description}")
+        lines.append(f"  {name:<12} {form.description} (default solver: {form.default_solver})")
     lines.append("bound methods (crh-opt bound --method NAME):")
     for name, bspec in BOUNDS.items():
         lines.append(f"  {name:<12} {bspec.summary}")
@@ -47,5 +51,9 @@ def run(args: argparse.Namespace) -> int:
     for name, pspec in POLICIES.items():
         opts = ", ".join(f"{f.name}={f.default}" for f in dataclasses.fields(pspec.options))
         lines.append(f"  {name:<12} {pspec.summary}; options: {opts or 'none'}")
+    lines.append("families (sweep --family NAME):")
+    for name, fam in FAMILIES.items():
+        lines.append(f"  {name:<26} M={fam.vehicles}, N={fam.targets}, area {fam.area:g}, "
+                     f"T={fam.mission_time:g}, {fam.emerging} emerging, {fam.failures} failing")
     emit("\n".join(lines), None)
     return 0
