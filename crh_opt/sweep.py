@@ -114,7 +114,7 @@ def code_version() -> str:
 def expand(
     families: Sequence[str],
     seeds: Iterable[int],
-    solvers: Sequence[str] = ("grid",),
+    solvers: Sequence[str] = ("",),
     formulations: Sequence[str] = ("paper",),
     policies: Sequence[str] = ("crh",),
     solver_options: dict[str, str] | None = None,
@@ -129,7 +129,7 @@ def expand(
     seeds : iterable of int
         Seeds (each a different mission of each family).
     solvers : sequence of str
-        Solver names.
+        Solver names; "" (the default) stands for each formulation's own default solver.
     formulations : sequence of str
         Formulation names.
     policies : sequence of str

@@ -145,7 +145,7 @@ def test_dask_worker_killed_midway_has_its_tasks_retried(tmp_path: Path) -> None
 def test_summary_numbers_equal_the_rows(tmp_path: Path) -> None:
     """Every figure of the report is recomputed here from the JSONL rows and must match."""
     out = tmp_path / "s.jsonl"
-    tasks = expand(["m2n4"], range(6), formulations=["paper", "recommended"],
+    tasks = expand(["m2n4"], range(6), solvers=["grid"], formulations=["paper", "recommended"],
                    solver_options=FAST)
     run_sweep(tasks, out, workers=0, progress=False)
     rows = read_rows(out)
