@@ -321,6 +321,24 @@ def targets(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
     return out
 
 
+READING = """## Reading these numbers
+
+- At m50n200 the routing policy's default search (1000 descent solutions, then guided local
+  search) takes about 185 s for one plan, and it re-plans at every event (~200 a mission), so
+  only its first-solution setting (`routing:solution_limit=1,gls_solutions=0,neighbors=10`)
+  fits: the m50n200 rows compare against that weaker baseline, not the default one.
+- The assignment policy takes ~20 s a mission at m10n50, so it ran on 10 of the 30 missions
+  there; it is far below the routing policy wherever both ran.
+- With emerging targets and failures the team formulation is level with the routing policy
+  (0.987 and 1.024 of its mean at m4n16 and m10n50), well short of the 1.10 target: both
+  re-plan from scratch at every event, so the events themselves give CRH no edge over this
+  baseline; against the assignment policy (the old baseline) it is 1.22 and 1.32 (paired
+  means; 30 and 10 missions).
+- Ratios to the exhaustive-search bound above 1 are possible: that bound is the paper's step
+  model (approximate), not a bound on the simulator's exact model.
+"""
+
+
 def markdown(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
              solvers: list[dict[str, Any]], checks: list[tuple[str, str, bool]],
              command: str) -> str:
@@ -376,7 +394,7 @@ def markdown(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
         lines.append(f"| {r['formulation']} | {r['family']} | {r['solver']} | {opts} | "
                      f"{r['missions']} | {r['mean_reward']:.2f} | "
                      f"{100 * r['loss_vs_best']:.2f} % |")
-    lines += ["", "![P_k time and reward](scale.png)", ""]
+    lines += ["", READING, "![P_k time and reward](scale.png)", ""]
     return "\n".join(lines)
 
 
@@ -389,7 +407,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sweep", default=str(ROOT / "reports" / "sweeps" / "scale.jsonl"))
     parser.add_argument("--no-memory", action="store_true")
     args = parser.parse_args(argv)
-    command = "python benchmarks/bench_scale.py " + " ".join(sys.argv[1:])
+    command = " ".join(["python -m benchmarks.bench_scale", *sys.argv[1:]])
     Path(args.sweep).parent.mkdir(parents=True, exist_ok=True)
     rows = quality(args.quick, args.workers, Path(args.sweep))
     summary = summarise(rows)
