@@ -19,10 +19,14 @@ Times are gated too, but machines differ and CI machines are noisy, so no time i
 seconds. Every timing is the process CPU time (`time.process_time`: other processes on the
 machine do not count) of the fastest of ``REPEATS`` runs, divided by the fastest CPU time of a
 fixed reference computation (`reference_workload`: numpy element-wise work and a plain Python
-loop, single-threaded) measured in the same run, before and after the suite. The run fails when
+loop, single-threaded) measured right before it: a shared machine's speed drifts during a run
+(one fresh-clone run measured the reference 1.6x faster at its start than at its end), and an
+adjacent reference cancels that drift where one measured at the start cannot. The run fails when
 a ratio exceeds ``TIME_LIMIT`` (1.5) times its baseline ratio. Timings shorter than
-``MIN_GATED`` times the reference (a few milliseconds) are recorded but not gated: timer
-resolution and scheduling jitter dominate them.
+``MIN_GATED`` times the reference (one reference, ~50 ms) are recorded but not gated: on this
+class of shared machine a single 20-40 ms mission's ratio varies by more than 1.5x between
+back-to-back runs, while the per-formulation and per-method totals (7-8 references) stay within
+a few percent, so the gate holds the totals and the longer computations.
 
 To change the baseline on purpose (a better formulation, a deliberate model change, a faster or
 knowingly slower solver), run with ``--update-baseline`` and commit ``benchmarks/baseline.json``
@@ -51,9 +55,8 @@ ROOT = Path(__file__).resolve().parent.parent
 BASELINE = ROOT / "benchmarks" / "baseline.json"
 TOLERANCE = 0.02
 TIME_LIMIT = 1.5
-MIN_GATED = 0.2
+MIN_GATED = 1.0
 REPEATS = 3
-REFERENCE_REPEATS = 5
 FORMULATIONS = ("paper", "recommended")
 FAMILY_SEEDS = range(8)
 
@@ -136,24 +139,33 @@ def run(repeats: int = REPEATS) -> tuple[dict[str, float], dict[str, float]]:
     """
     from crh_opt.bounding import compute_bound
 
-    _, reference = min_time(reference_workload, REFERENCE_REPEATS)
+    # The machine's speed drifts during a run (a shared VM: turbo at the start, neighbours
+    # later), so each timing is divided by a reference measured right before it, and stored
+    # scaled to the median reference: times[k] / times["reference"] is that per-item ratio.
+    raw: dict[str, tuple[float, float]] = {}
+
+    def timed(name: str, fn: Callable[[], T]) -> T:
+        _, ref = min_time(reference_workload, 2)
+        value, t = min_time(fn, repeats)
+        raw[name] = (t, ref)
+        return value
+
     quality: dict[str, float] = {}
-    times: dict[str, float] = {}
     for sc in cases():
-        bound, times[f"bound exhaustive {sc.name}"] = min_time(
-            lambda sc=sc: compute_bound(sc, "exhaustive"), repeats)
+        bound = timed(f"bound exhaustive {sc.name}", lambda sc=sc: compute_bound(sc, "exhaustive"))
         for form in FORMULATIONS:
-            res, times[f"mission {form} {sc.name}"] = min_time(
-                lambda sc=sc, form=form: simulate(sc, formulation=form), repeats)
+            res = timed(f"mission {form} {sc.name}",
+                        lambda sc=sc, form=form: simulate(sc, formulation=form))
             quality[f"reward/bound {form} {sc.name}"] = res.total_reward / bound.bound
     for form in FORMULATIONS:
         vals = [v for k, v in quality.items() if k.startswith(f"reward/bound {form} ")]
         quality[f"reward/bound {form} mean"] = statistics.fmean(vals)
         quality[f"reward/bound {form} worst"] = min(vals)
+    reference = statistics.median(ref for _, ref in raw.values())
+    times = {k: t * reference / ref for k, (t, ref) in raw.items()}
     for group in ["bound exhaustive", *(f"mission {f}" for f in FORMULATIONS)]:
         times[f"{group} total"] = sum(v for k, v in times.items() if k.startswith(f"{group} "))
-    _, after = min_time(reference_workload, REFERENCE_REPEATS)
-    times["reference"] = min(reference, after)
+    times["reference"] = reference
     return quality, times
 
 
