@@ -38,6 +38,7 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -98,6 +99,16 @@ def reference_workload() -> float:
     return acc + s
 
 
+def warm_up() -> None:
+    """Run every case once, untimed (compiles or loads the kernels, warms lazy imports)."""
+    from crh_opt.bounding import compute_bound
+
+    for sc in cases():
+        compute_bound(sc, "exhaustive")
+        for form in FORMULATIONS:
+            simulate(sc, formulation=form)
+
+
 def min_time(fn: Callable[[], T], repeats: int) -> tuple[T, float]:
     """Run ``fn`` ``repeats`` times; its last value and the least CPU time of one run.
 
@@ -150,6 +161,15 @@ def run(repeats: int = REPEATS) -> tuple[dict[str, float], dict[str, float]]:
         raw[name] = (t, ref)
         return value
 
+    # One untimed pass first, in a child process: a fresh clone compiles its numba kernels there
+    # (over a minute) and writes them to the on-disk cache, so that this process loads them
+    # like every later run does. Measured: in a process that compiled the kernels itself the
+    # reference runs ~1.8x faster and the missions slower, so the ratios there are off by more
+    # than the 1.5x gate; a process that loaded them from the cache agrees with the baseline.
+    subprocess.run([sys.executable, "-c", "from benchmarks.ci_suite import warm_up; warm_up()"],
+                   check=True, cwd=ROOT)
+    # And the same pass here, so that lazy imports and first-call costs are not timed.
+    warm_up()
     quality: dict[str, float] = {}
     for sc in cases():
         bound = timed(f"bound exhaustive {sc.name}", lambda sc=sc: compute_bound(sc, "exhaustive"))

@@ -30,9 +30,8 @@ def run(args: argparse.Namespace) -> int:
         Exit status.
     """
     from crh_opt.commands.common import emit
-    from crh_opt.plugins import BOUNDS, FORMULATIONS, POLICIES, SOLVERS
-
     from crh_opt.families import FAMILIES
+    from crh_opt.plugins import BOUNDS, FORMULATIONS, POLICIES, SOLVERS
 
     lines = ["solvers (--solver NAME --solver-opt KEY=VALUE):"]
     for name, spec in SOLVERS.items():
