@@ -116,7 +116,10 @@ def test_bound_is_deterministic(method: str, family: str, options: dict[str, Any
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("policy", ["assignment", "routing"])
+# The assignment policy's heuristic gets a smaller move budget than its default (1000 against
+# 10,000: ~3 s a mission instead of ~22 s); the budget, not the clock, still ends its searches,
+# which is what the issue's case (wall-clock stops at 10 vehicles, 50 targets) needs checked.
+@pytest.mark.parametrize("policy", ["assignment:max_moves=1000", "routing"])
 def test_baseline_policy_is_deterministic_at_m10n50(policy: str) -> None:
     """The issue's case: the baselines at 10 vehicles and 50 targets, same reward twice."""
     sc = mission("m10n50")
