@@ -258,61 +258,8 @@ def local_pattern(problem: PkProblem, starts: np.ndarray, step: float, halvings:
     tuple
         ``(headings (S, M), objective values (S,), evaluations)``.
     """
-    if problem.num_vehicles <= PATTERN_MAX_VEHICLES:
-        return pointwise.pattern_search(problem, starts, step, halvings)
-    return compass_search(problem, starts, step, halvings)
-
-
-def compass_search(problem: PkProblem, starts: np.ndarray, step: float, halvings: int
-                   ) -> tuple[np.ndarray, np.ndarray, int]:
-    """`solvers.pointwise.pattern_search` on the compass stencil (+-step on one heading).
-
-    The same rules: move to the best stencil point that beats the running best (first on ties),
-    else halve the step; stop after ``halvings`` halvings or ``50 * halvings`` moves.
-
-    Parameters
-    ----------
-    problem : PkProblem
-        The problem.
-    starts : numpy.ndarray
-        Start headings (S, M) or (M,).
-    step : float
-        Initial step, radians.
-    halvings : int
-        Step halvings before a search stops.
-
-    Returns
-    -------
-    tuple
-        ``(headings (S, M), objective values (S,), evaluations)``.
-    """
-    u = np.array(np.atleast_2d(starts), dtype=np.float64)
-    s, m = u.shape
-    offsets = np.vstack((np.eye(m), -np.eye(m)))
-    values = np.asarray(pointwise.evaluate(problem, u), dtype=np.float64)
-    count = s
-    steps = np.full(s, float(step))
-    done = np.zeros(s, dtype=np.int64)
-    moves = np.zeros(s, dtype=np.int64)
-    live = np.arange(s if halvings > 0 else 0)
-    while live.size:
-        trial = u[live, None, :] + steps[live, None, None] * offsets[None, :, :]
-        scores = np.asarray(pointwise.evaluate(problem, trial.reshape(-1, m)),
-                            dtype=np.float64).reshape(live.size, -1)
-        count += scores.size
-        pick = np.argmax(scores, axis=1)
-        best = scores[np.arange(live.size), pick]
-        old = values[live]
-        better = best > old + 1e-12 * np.maximum(1.0, np.abs(old))
-        win = live[better]
-        u[win] = trial[better, pick[better]]
-        values[win] = best[better]
-        moves[win] += 1
-        lose = live[~better]
-        steps[lose] *= 0.5
-        done[lose] += 1
-        live = live[(done[live] < halvings) & (moves[live] < 50 * halvings)]
-    return u, values, int(count)
+    stencil = "full" if problem.num_vehicles <= PATTERN_MAX_VEHICLES else "compass"
+    return pointwise.pattern_search(problem, starts, step, halvings, stencil=stencil)
 
 
 def coarse_headings(m: int, k: int) -> int:

@@ -161,9 +161,13 @@ def evaluate(problem: PkProblem, headings: np.ndarray) -> np.ndarray:
 
 
 def pattern_search(
-    problem: PkProblem, starts: np.ndarray, step: float, halvings: int, compiled: bool = True
+    problem: PkProblem, starts: np.ndarray, step: float, halvings: int, compiled: bool = True,
+    stencil: str = "full",
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Batched pattern search on the true objective from each row of ``starts``.
+
+    The stencil is ``full`` (every combination of -step, 0, +step over the headings: 3^M - 1
+    points) or ``compass`` (+-step on one heading at a time: 2M points, for large teams).
 
     Parameters
     ----------
@@ -178,6 +182,8 @@ def pattern_search(
     compiled : bool
         Score with the compiled J when it models the problem (False, or a problem it does not
         model: `PkProblem.objective_batch`, which counts its evaluations).
+    stencil : {"full", "compass"}
+        Which neighbours each round scores.
 
     Returns
     -------
@@ -196,9 +202,15 @@ def pattern_search(
     else:
         score = problem.objective_batch
     s, m = u.shape
-    codes = np.arange(3**m)
-    offsets = (codes[:, None] // 3 ** np.arange(m)[None, :]) % 3 - 1.0  # (3^m, m), code order
-    offsets = np.ascontiguousarray(offsets[np.any(offsets != 0.0, axis=1)])
+    offsets: np.ndarray
+    if stencil == "compass":
+        offsets = np.ascontiguousarray(np.vstack((np.eye(m), -np.eye(m))))
+    elif stencil == "full":
+        codes = np.arange(3**m)
+        offsets = (codes[:, None] // 3 ** np.arange(m)[None, :]) % 3 - 1.0  # (3^m, m), code order
+        offsets = np.ascontiguousarray(offsets[np.any(offsets != 0.0, axis=1)])
+    else:
+        raise ValueError(f"stencil must be 'full' or 'compass', got {stencil!r}")
     values = np.asarray(score(u), dtype=np.float64)
     count = s
     steps = np.full(s, float(step))
