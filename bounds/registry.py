@@ -8,6 +8,7 @@ a `bounds.model.StepModel`; the step model is built once per mission and kept in
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from bounds.options import AssignmentOptions, ExhaustiveOptions, LPOptions
@@ -39,70 +40,21 @@ def _model(scenario: Any, shared: dict[str, Any]) -> Any:
     return cached
 
 
-def _run(target: str, scenario: Any, options: Any, shared: dict[str, Any]) -> BoundResult:
+def _on_model(target: str) -> Callable[[Any, Any, dict[str, Any]], BoundResult]:
+    """The method ``target`` (``module:function`` taking a step model), accepting a scenario
+    too: its step model is built once per mission and shared between methods.
+    """
     module, _, name = target.partition(":")
-    func = getattr(importlib.import_module(module), name)
-    result: BoundResult = func(_model(scenario, shared), options, shared)
-    return result
+
+    def run(scenario: Any, options: Any, shared: dict[str, Any]) -> BoundResult:
+        func = getattr(importlib.import_module(module), name)
+        result: BoundResult = func(_model(scenario, shared), options, shared)
+        return result
+
+    run.__name__ = name
+    return run
 
 
-def exhaustive(scenario: Any, options: ExhaustiveOptions, shared: dict[str, Any]
-               ) -> BoundResult:
-    """The exhaustive search (`bounds.exhaustive.exhaustive`) on a scenario or step model.
-
-    Parameters
-    ----------
-    scenario : Scenario or StepModel
-        The mission.
-    options : ExhaustiveOptions
-        Its options.
-    shared : dict
-        Cache shared between methods.
-
-    Returns
-    -------
-    BoundResult
-        The bound.
-    """
-    return _run("bounds.exhaustive:exhaustive", scenario, options, shared)
-
-
-def assignment(scenario: Any, options: AssignmentOptions, shared: dict[str, Any]
-               ) -> BoundResult:
-    """The assignment relaxation (`bounds.assignment.assignment`) on a scenario or step model.
-
-    Parameters
-    ----------
-    scenario : Scenario or StepModel
-        The mission.
-    options : AssignmentOptions
-        Its options.
-    shared : dict
-        Cache shared between methods.
-
-    Returns
-    -------
-    BoundResult
-        The bound.
-    """
-    return _run("bounds.assignment:assignment", scenario, options, shared)
-
-
-def lp(scenario: Any, options: LPOptions, shared: dict[str, Any]) -> BoundResult:
-    """The LP relaxation (`bounds.lp.lp`) on a scenario or step model.
-
-    Parameters
-    ----------
-    scenario : Scenario or StepModel
-        The mission.
-    options : LPOptions
-        Its options.
-    shared : dict
-        Cache shared between methods.
-
-    Returns
-    -------
-    BoundResult
-        The bound.
-    """
-    return _run("bounds.lp:lp", scenario, options, shared)
+exhaustive = _on_model("bounds.exhaustive:exhaustive")
+assignment = _on_model("bounds.assignment:assignment")
+lp = _on_model("bounds.lp:lp")
