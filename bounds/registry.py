@@ -41,8 +41,9 @@ def _model(scenario: Any, shared: dict[str, Any]) -> Any:
 
 
 def _on_model(target: str) -> Callable[[Any, Any, dict[str, Any]], BoundResult]:
-    """The method ``target`` (``module:function`` taking a step model), accepting a scenario
-    too: its step model is built once per mission and shared between methods.
+    """Wrap the method ``target`` (``module:function`` taking a step model) for scenarios.
+
+    The step model is built once per mission and shared between methods.
     """
     module, _, name = target.partition(":")
 
