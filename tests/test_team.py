@@ -78,8 +78,8 @@ def test_base_plan_scores_its_own_value_when_nobody_arrives() -> None:
     assert checked >= 2
 
 
-def test_plans_are_warm_started_and_teams_kept() -> None:
-    """Step k+1 starts from step k's plan: while nobody fails the teams stay the same."""
+def test_teams_are_kept_while_nobody_fails() -> None:
+    """From step to step, while nobody fails, the teams stay the same."""
     sc = get_family("m4n16").generate(3)
     ctl = CRHController(sc, make_solver("rollout"), TEAM)
     seen = []
@@ -157,3 +157,36 @@ def test_grid_solves_the_team_objective_at_two_vehicles() -> None:
     r = make_solver("rollout").solve(problem)
     assert g.ok and r.ok and math.isfinite(g.objective)
     assert g.objective >= r.objective - 0.01 * abs(r.objective)
+
+
+def test_the_next_step_starts_from_the_previous_plan() -> None:
+    """With no search (construction only), the next step's routes are the previous step's
+    routes carried over, not a fresh construction: reversing every route of the previous plan
+    shows up reversed in the next one."""
+    import dataclasses
+
+    from crh_opt.team import team_context
+    from crh_opt.teamplan import TeamPlan
+
+    sc = get_family("m4n16").generate(0)
+    form = dataclasses.replace(TEAM, team_passes=0, team_restarts=0, team_cold_restarts=0)
+    first = build_problem(sc, initial_state(sc), form, 0.3)
+    assert first is not None and first.team is not None
+    plan = first.team.plan
+    flipped = np.full_like(plan.routes, -1)
+    for k in range(plan.routes.shape[0]):
+        r = plan.route(k)
+        flipped[k, : r.size] = r[::-1]
+    previous = dataclasses.replace(first.team, plan=TeamPlan(
+        teams=plan.teams, routes=flipped, value=plan.value, evaluations=0))
+    again = team_context(first.targets, first.positions, first.speeds, first.time,
+                         sc.mission_time, first.vehicle_index, first.target_index,
+                         team_size=2, step=1.0, passes=0, tolerance=1e-6, previous=previous,
+                         restarts=0, cold_restarts=0)
+    fresh = team_context(first.targets, first.positions, first.speeds, first.time,
+                         sc.mission_time, first.vehicle_index, first.target_index,
+                         team_size=2, step=1.0, passes=0, tolerance=1e-6, previous=None,
+                         restarts=0, cold_restarts=0)
+    kept = [tuple(again.plan.route(k)) for k in range(again.plan.routes.shape[0])]
+    assert kept == [tuple(flipped[k][flipped[k] >= 0]) for k in range(flipped.shape[0])]
+    assert kept != [tuple(fresh.plan.route(k)) for k in range(fresh.plan.routes.shape[0])]
