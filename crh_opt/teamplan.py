@@ -11,11 +11,15 @@ The value model (exactly what `plan_value` computes)
 A team with members i (positions p_i, speeds V_i, available from t_i = ``time``) visits its route
 [j1, j2, ...] in order. For target j every member flies straight to y_j at full speed and reaches
 the disk at ``a_i = t_i + max(|p_i - y_j| - s_j, 0) / V_i``. The lead l is the member with the
-smallest a_i (ties to the lowest vehicle index); it waits outside the disk until every other
-member i is within d*, so the capture is at
-``tau = max(a_l, max_{i != l} (a_i - d*_j(l, i) / V_i))``
-and is worth ``R_j(tau) * min_{i != l} p_max_j(l, i)`` (for b = 2 the min is the one helper's
-p_max), or ``R_j(tau) * single_p_min_j`` for a one-member team. A capture with ``tau > T``
+smallest a_i (ties to the lowest vehicle index). A capture of j needs b_j vehicles (``need``, 2
+unless a target asks for more): the lead waits outside the disk until its b_j - 1 *helpers* are
+within d*, the helpers being the b_j - 1 other members ready first, member i ready at
+``c_i = a_i - d*_j(l, i) / V_i`` (ties to the lower index; every other member when the team
+has exactly b_j). So the capture is at ``tau = max(a_l, max_{helpers} c_i)`` and is worth
+``R_j(tau) * min_{helpers} p_max_j(l, i)``; a team of fewer than b_j members (one member, say)
+captures on arrival, ``tau = a_l``, worth ``R_j(tau) * single_p_min_j``. Spare members (a third
+member of a pair's team, which the simulator's capture does not need) fly to y_j as well and
+are available from max(a_i, tau). A capture with ``tau > T``
 (``mission_time``) is worth 0 and the route stops counting there (later captures would be later
 still). After a capture every member is at y_j, available from ``max(a_i, tau)`` (the lead from
 tau), and the next target's leg starts from there. The plan value is the sum over teams of these
@@ -113,6 +117,8 @@ class TeamArrays(NamedTuple):
         Capture parameters per target and (lead, helper) pair, (N, M, M) each.
     single_p_min : numpy.ndarray
         Probability with no helper, (N,).
+    need : numpy.ndarray
+        Vehicles a capture of each target needs, lead included (b_j >= 2), (N,) int64.
     """
 
     positions: np.ndarray
@@ -130,6 +136,7 @@ class TeamArrays(NamedTuple):
     p_min: np.ndarray
     decay: np.ndarray
     single_p_min: np.ndarray
+    need: np.ndarray
 
 
 def _f64(a: ArrayLike) -> np.ndarray:
@@ -147,6 +154,7 @@ def team_arrays(
     speeds: ArrayLike,
     time: float,
     mission_time: float,
+    need: ArrayLike | None = None,
 ) -> TeamArrays:
     """Bundle the active targets and the decision vehicles for the kernels.
 
@@ -164,6 +172,9 @@ def team_arrays(
         Absolute time t.
     mission_time : float
         T.
+    need : array_like, optional
+        Vehicles each capture needs, lead included, (N,); default 2 for every target (the
+        simulator's rendezvous of two).
 
     Returns
     -------
@@ -187,6 +198,7 @@ def team_arrays(
             p_min=targets.p_min,
             decay=targets.decay,
             single_p_min=targets.single_p_min,
+            need=np.full(np.asarray(targets.r_max).size, 2) if need is None else need,
         )
     )
 
@@ -211,6 +223,7 @@ def _normalized(a: TeamArrays) -> TeamArrays:
         p_min=_f64(a.p_min).reshape(cube),
         decay=_f64(a.decay).reshape(cube),
         single_p_min=_f64(a.single_p_min).reshape(n),
+        need=np.ascontiguousarray(a.need, dtype=np.int64).reshape(n),
     )
 
 

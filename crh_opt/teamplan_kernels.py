@@ -7,8 +7,9 @@ function, `fill_legs`, so the local search, `plan_value` and the rollout's conti
 the last bit on the same route.
 
 Per-pair capture parameters are read through *team tables* (`team_tables`): for team k, target j
-and lead slot m, ``wait[k, j, m, m2] = d*_j(lead, member m2) / V_m2`` and ``prob[k, j, m]`` = the
-capture probability with that lead. Gathering them once keeps the search's inner loop away from
+and lead slot m, ``wait[k, j, m, m2] = d*_j(lead, member m2) / V_m2`` and ``prob[k, j, m, m2] =
+p_max_j(lead, member m2)``, with ``single_p_min_j`` on the diagonal (a team too small to capture
+with p_max). Gathering them once keeps the search's inner loop away from
 the (N, M, M) arrays, whose entries for one team are N pages apart.
 """
 
@@ -30,8 +31,8 @@ INF = np.inf
 # making the search cycle between equal-valued plans.
 IMPROVE_RTOL = 1e-10
 
-# (wait, prob, inv_speed, leg0, dd, reward params, target x/y/size): see `team_tables`,
-# `start_legs`, `target_distances`.
+# (wait, prob, inv_speed, leg0, dd, reward params, target x/y/size, vehicles needed): see
+# `team_tables`, `start_legs`, `target_distances`.
 Model = tuple[np.ndarray, ...]
 
 # The search's inner functions allocate nothing, so they are compiled without the NRT: numba
@@ -99,7 +100,7 @@ def team_tables(A: TeamArrays, members: np.ndarray, nmem: np.ndarray, routes: np
     kk, w = members.shape
     n = A.y.shape[0]
     wait = np.zeros((kk, n, w, w))
-    prob = np.zeros((kk, n, w))
+    prob = np.zeros((kk, n, w, w))
     for k in range(kk):
         nm = nmem[k]
         count = n if every else routes.shape[1]
@@ -111,14 +112,13 @@ def team_tables(A: TeamArrays, members: np.ndarray, nmem: np.ndarray, routes: np
                 break
             for m in range(nm):
                 li = members[k, m]
-                p = INF
+                prob[k, j, m, m] = A.single_p_min[j]
                 for m2 in range(nm):
                     if m2 == m:
                         continue
                     i = members[k, m2]
                     wait[k, j, m, m2] = A.d_star[j, li, i] / A.speeds[i]
-                    p = min(p, A.p_max[j, li, i])
-                prob[k, j, m] = A.single_p_min[j] if nm == 1 else p
+                    prob[k, j, m, m2] = A.p_max[j, li, i]
     inv = np.empty(A.speeds.shape[0])
     for i in range(inv.shape[0]):
         inv[i] = 1.0 / A.speeds[i]
@@ -132,7 +132,7 @@ def team_tables(A: TeamArrays, members: np.ndarray, nmem: np.ndarray, routes: np
         ysz[j, 0] = A.y[j, 0]
         ysz[j, 1] = A.y[j, 1]
         ysz[j, 2] = A.size[j]
-    return wait, prob, inv, np.empty((0, 0)), np.empty((0, 0)), rp, ysz
+    return wait, prob, inv, np.empty((0, 0)), np.empty((0, 0)), rp, ysz, A.need
 
 
 @nb.njit(cache=True)
@@ -163,7 +163,7 @@ def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarr
     This is the one implementation of a visit (module docstring of `crh_opt.teamplan`); it is
     written out in one loop because a call per visit costs more than the visit in numba.
     """
-    wait, prob, inv, leg0, dd, rp, ysz = model
+    wait, prob, inv, leg0, dd, rp, ysz, need = model
     total = 0.0
     for q in range(n):
         j = seq[q]
@@ -202,18 +202,46 @@ def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarr
                     best = a
                     lead = m
         tau = best
-        for m in range(nm):
-            if m != lead:
+        nd = need[j]
+        if nm == 1 or nm < nd:
+            # Too few members: the lead captures on arrival with single p_min (the diagonal).
+            p = prob[k, j, lead, lead]
+        elif nm == nd:
+            # Every member is needed: the lead waits for all of them.
+            p = INF
+            for m in range(nm):
+                if m != lead:
+                    c = times[m] - wait[k, j, lead, m]
+                    if c > tau:
+                        tau = c
+                    if prob[k, j, lead, m] < p:
+                        p = prob[k, j, lead, m]
+        else:
+            # Spare members: the lead waits for the nd - 1 members ready first (ties to the
+            # lower slot); the capture's p is the least p_max among them.
+            p = INF
+            for m in range(nm):
+                if m == lead:
+                    continue
                 c = times[m] - wait[k, j, lead, m]
-                if c > tau:
-                    tau = c
+                rank = 0
+                for m2 in range(nm):
+                    if m2 != lead and m2 != m:
+                        c2 = times[m2] - wait[k, j, lead, m2]
+                        if c2 < c or (c2 == c and m2 < m):
+                            rank += 1
+                if rank < nd - 1:
+                    if c > tau:
+                        tau = c
+                    if prob[k, j, lead, m] < p:
+                        p = prob[k, j, lead, m]
         if tau > T:
             return total, False
         for m in range(nm):
             if times[m] < tau:
                 times[m] = tau
         r = reward_scalar(tau, rp[j, 0], rp[j, 1], rp[j, 2], rp[j, 3])
-        total += r * prob[k, j, lead]
+        total += r * p
         loc = j
     return total, True
 
@@ -407,7 +435,7 @@ def local_search(A: TeamArrays, teams: np.ndarray, warm: np.ndarray, passes: int
     base = team_tables(A, members, nmem, routes, True)
     leg0 = start_legs(A, base[2])
     dd = target_distances(A)
-    model = (base[0], base[1], base[2], leg0, dd, base[5], base[6])
+    model = (base[0], base[1], base[2], leg0, dd, base[5], base[6], base[7])
     g = min(neighbours, n - 1)
     nbr = np.empty((n, max(g, 0)), dtype=np.int64)
     for j in range(n):

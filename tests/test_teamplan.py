@@ -35,7 +35,8 @@ from crh_opt.teamplan import (
 
 
 def random_arrays(rng: np.random.Generator, m: int, n: int, *, area: float = 20.0,
-                  mission_time: float | None = None, time: float = 0.0) -> TeamArrays:
+                  mission_time: float | None = None, time: float = 0.0,
+                  need: np.ndarray | None = None) -> TeamArrays:
     """A random problem with heterogeneous speeds and per-pair (symmetric) capture tables."""
 
     def sym(low: float, high: float) -> np.ndarray:
@@ -59,6 +60,7 @@ def random_arrays(rng: np.random.Generator, m: int, n: int, *, area: float = 20.
         p_min=p_max * sym(0.0, 0.5),
         decay=sym(1.0, 3.0),
         single_p_min=rng.uniform(0.0, 0.3, n),
+        need=np.full(n, 2) if need is None else need,
     )
 
 
@@ -79,14 +81,16 @@ def reference_value(a: TeamArrays, teams: np.ndarray, routes: np.ndarray) -> flo
                 for i in mem
             }
             lead = min(mem, key=lambda i: (arrive[i], i))
-            tau = max([arrive[lead]] + [arrive[i] - a.d_star[j, lead, i] / a.speeds[i]
-                                        for i in mem if i != lead])
+            need = int(a.need[j])
+            ready = {i: arrive[i] - a.d_star[j, lead, i] / a.speeds[i] for i in mem if i != lead}
+            helpers = sorted(ready, key=lambda i: (ready[i], i))[: need - 1]
+            if len(mem) < need:
+                tau, p = arrive[lead], a.single_p_min[j]
+            else:
+                tau = max([arrive[lead]] + [ready[i] for i in helpers])
+                p = min(a.p_max[j, lead, i] for i in helpers)
             if tau > a.mission_time:
                 break
-            if len(mem) == 1:
-                p = a.single_p_min[j]
-            else:
-                p = min(a.p_max[j, lead, i] for i in mem if i != lead)
             r = float(reward(tau, a.r_max[j], a.deadline[j], a.alpha[j], a.beta[j]))
             total += r * p
             for i in mem:
@@ -129,15 +133,19 @@ def close(a: float, b: float, rtol: float = 1e-9) -> bool:
 # ------------------------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("mixed_need", [False, True])
 @pytest.mark.parametrize("sizes", [[2, 2], [2, 3], [3, 3], [1, 2], [1], [4]])
-def test_plan_value_matches_reference(sizes: list[int]) -> None:
+def test_plan_value_matches_reference(sizes: list[int], mixed_need: bool) -> None:
     """plan_value equals the plain-Python model (to 1e-9) on random instances, with teams of
-    1 to 4 members, heterogeneous speeds and pair tables, and mission times that cut routes."""
-    rng = np.random.default_rng(sum(sizes) * 100 + len(sizes))
+    1 to 4 members, heterogeneous speeds and pair tables, and mission times that cut routes;
+    targets need 2 vehicles, or (``mixed_need``) 2 to 4, so that teams with spare members,
+    exactly enough members and too few are all scored."""
+    rng = np.random.default_rng(sum(sizes) * 100 + len(sizes) + 7 * mixed_need)
     cut = 0
-    for _ in range(25):
+    for _ in range(40):
         m, n = sum(sizes), int(rng.integers(1, 9))
-        a = random_arrays(rng, m, n, time=float(rng.uniform(0.0, 20.0)))
+        need = rng.integers(2, 5, n) if mixed_need else None
+        a = random_arrays(rng, m, n, time=float(rng.uniform(0.0, 20.0)), need=need)
         teams, routes = random_plan(rng, m, n, sizes)
         got, want = plan_value(a, teams, routes), reference_value(a, teams, routes)
         assert close(got, want), (got, want)
