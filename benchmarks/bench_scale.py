@@ -184,17 +184,20 @@ def peak_memory_mb(fam: str, seed: int = 0) -> float:
 
 def solver_check(quick: bool) -> list[dict[str, Any]]:
     """The default solver of each formulation against stronger settings, on mission reward."""
-    variants = {
-        ("team", "m2n8"): [("rollout", {}), ("rollout", {"candidates": 8, "passes": 4}),
-                           ("grid", {})],
-        ("team", "m4n16"): [("rollout", {}), ("rollout", {"candidates": 8, "passes": 4})],
-        ("team", "m10n50"): [("rollout", {}), ("rollout", {"candidates": 8, "passes": 4})],
+    strong = ("rollout", {"candidates": 12, "passes": 6})
+    variants: dict[tuple[str, str], list[tuple[str, dict[str, Any]]]] = {
+        ("team", "m2n8"): [("rollout", {}), strong, ("grid", {})],
+        ("team", "m4n16"): [("rollout", {}), strong],
+        ("team", "m4n16-emerging-failures"): [("rollout", {}), strong],
+        ("team", "m10n50"): [("rollout", {}), strong],
+        ("team", "m10n50-emerging-failures"): [("rollout", {}), strong],
+        ("team", "m50n200"): [("rollout", {}), strong],
         ("lookahead-visits", "m2n8"): [("grid", {}), ("grid", {"resolution": 180}),
                                        ("multistart", {})],
     }
     out = []
     for (form, fam), solvers in variants.items():
-        seeds = range(2 if quick else 10)
+        seeds = range(1 if quick else 2 if fam.startswith("m50") else 10)
         means = []
         for solver, opts in solvers:
             rewards = [crh_opt.simulate(get_family(fam).generate(s), solver=solver,

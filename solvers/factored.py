@@ -36,13 +36,14 @@ strictly faster than one of them (ties go to the vehicle listed first, as in (3)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
 
+from crh_opt.kernels import reward_scalar
 from crh_opt.problem import PkProblem
-from crh_opt.reward import reward
 from solvers.features import unsupported
 
 SUPPORTED = frozenset({"turn_weight", "capture_offset", "wait"})
@@ -75,6 +76,7 @@ class FactoredTerms:
     p_min: np.ndarray
     single_p_min: np.ndarray
     supported: bool
+    wait: bool = False
 
     @property
     def num_vehicles(self) -> int:
@@ -108,17 +110,12 @@ def factor_terms(problem: PkProblem, angles: np.ndarray) -> FactoredTerms:
         ang = np.broadcast_to(ang, (m, ang.size))
     ang = np.ascontiguousarray(ang)
     tg = problem.targets
-    v = problem.speeds
-    # Same expressions as PkProblem.project and objective._terms, so lead choices match bit for bit.
+    v = np.ascontiguousarray(problem.speeds, dtype=float)
+    # Same expressions as PkProblem.project, so positions (and then lead choices) match bit for
+    # bit; everything after them is tabulated by one compiled pass (`_tables`).
     w = problem.positions[:, None, :] + (
         np.stack((np.cos(ang), np.sin(ang)), axis=-1) * problem.reach[:, None, None]
     )
-    diff = w[:, :, None, :] - tg.positions
-    dist = np.sqrt(np.einsum("...k,...k->...", diff, diff))
-    travel = dist / v[:, None, None]
-    lead_time = np.maximum(dist - tg.capture_offset, 0.0) / v[:, None, None]
-    rew = reward(problem.time + problem.horizon + lead_time, tg.r_max, tg.deadline, tg.alpha,
-                 tg.beta)
     if problem.turn_weight:
         cost = problem.turn_weight * (1.0 - np.cos(ang - problem.headings[:, None]))
     else:
@@ -127,48 +124,94 @@ def factor_terms(problem: PkProblem, angles: np.ndarray) -> FactoredTerms:
     d_star = np.ascontiguousarray(np.transpose(tg.d_star, (1, 2, 0)))
     p_max = np.ascontiguousarray(np.transpose(tg.p_max, (1, 2, 0)))
     p_min = np.ascontiguousarray(np.transpose(tg.p_min, (1, 2, 0)))
-    decay = np.transpose(tg.decay, (1, 2, 0))[:, :, None, :]
-    # s[a, b, u, j] = V_b lt_a(u) + d*: the helper distance at which the decay starts.
-    s = v[None, :, None, None] * lead_time[:, None, :, :] + d_star[:, :, None, :]
-    db = np.broadcast_to(dist[None, :, :, :], s.shape)
-    lo = np.minimum(s.min(axis=2), db.min(axis=2))
-    hi = np.maximum(s.max(axis=2), db.max(axis=2))
-    ref = (0.5 * (lo + hi))[:, :, None, :]
-    e_lead = decay * (s - ref)
-    e_help = -decay * (db - ref)
-    supported = not unsupported(problem, SUPPORTED) and bool(
-        m < 2 or max(np.abs(e_lead).max(initial=0.0), np.abs(e_help).max(initial=0.0))
-        <= MAX_EXPONENT
-    )
-    if getattr(tg, "wait", False) and m >= 2:
-        # Helper-side waited reward R(T + (d_b - d*)^+ / V_b) for lead a, helper b.
-        wait_time = np.maximum(db - d_star[:, :, None, :], 0.0) / v[None, :, None, None]
-        rwait = reward(problem.time + problem.horizon + wait_time, tg.r_max, tg.deadline,
-                       tg.alpha, tg.beta)
-    else:
-        # R >= 0 and p >= 0, so max(R p, 0 * p_max) = R p: zeros switch waiting off exactly.
-        rwait = np.zeros((m, m, *dist.shape[1:]))
-
-    def vt(x: np.ndarray) -> np.ndarray:
-        return np.ascontiguousarray(np.swapaxes(x, -1, -2))
-
+    decay = np.ascontiguousarray(np.transpose(tg.decay, (1, 2, 0)))
+    wait = bool(getattr(tg, "wait", False)) and m >= 2
+    dist, travel, lead_time, rew, glead, ghelp, rwait, largest = _tables(
+        np.ascontiguousarray(w), v, np.ascontiguousarray(tg.positions, dtype=float),
+        np.ascontiguousarray(tg.capture_offset, dtype=float),
+        float(problem.time + problem.horizon), _f(tg.r_max), _f(tg.deadline), _f(tg.alpha),
+        _f(tg.beta), d_star, decay, wait)
+    supported = not unsupported(problem, SUPPORTED) and bool(m < 2 or largest <= MAX_EXPONENT)
     return FactoredTerms(
         angles=ang,
-        travel=vt(travel),
-        dist=vt(dist),
-        lead_time=vt(lead_time),
-        reward=vt(rew),
+        travel=travel,
+        dist=dist,
+        lead_time=lead_time,
+        reward=rew,
         cost=np.ascontiguousarray(cost),
-        glead=vt(np.exp(np.minimum(e_lead, MAX_EXPONENT))),
-        ghelp=vt(np.exp(np.minimum(e_help, MAX_EXPONENT))),
-        rwait=vt(rwait),
-        speeds=np.ascontiguousarray(v, dtype=float),
+        glead=glead,
+        ghelp=ghelp,
+        rwait=rwait,
+        speeds=v,
         d_star=d_star,
         p_max=p_max,
         p_min=p_min,
         single_p_min=np.ascontiguousarray(tg.single_p_min, dtype=float),
         supported=supported,
+        wait=wait,
     )
+
+
+def _f(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=float).reshape(-1)
+
+
+@nb.njit(cache=True)
+def _tables(w, v, y, offset, t_end, r_max, deadline, alpha, beta, d_star, decay,
+            wait):  # pragma: no cover - compiled
+    """Per-vehicle and per-pair tables, [.., target, candidate] (module docstring).
+
+    Returns (dist, travel, lead_time, reward, glead, ghelp, rwait, largest |exponent|). The
+    reference of the split exponential, per (lead a, helper b, target j), is the middle of the
+    range over candidates of both ``s = V_b lt_a + d*`` and ``d_b``.
+    """
+    m, k = w.shape[0], w.shape[1]
+    n = y.shape[0]
+    dist = np.empty((m, n, k))
+    travel = np.empty((m, n, k))
+    lead_time = np.empty((m, n, k))
+    rew = np.empty((m, n, k))
+    for i in range(m):
+        for j in range(n):
+            for u in range(k):
+                dx = w[i, u, 0] - y[j, 0]
+                dy = w[i, u, 1] - y[j, 1]
+                d = math.sqrt(dx * dx + dy * dy)
+                dist[i, j, u] = d
+                travel[i, j, u] = d / v[i]
+                lt = max(d - offset[j], 0.0) / v[i]
+                lead_time[i, j, u] = lt
+                rew[i, j, u] = reward_scalar(t_end + lt, r_max[j], deadline[j], alpha[j],
+                                             beta[j])
+    glead = np.empty((m, m, n, k))
+    ghelp = np.empty((m, m, n, k))
+    rwait = np.zeros((m, m, n, k))
+    largest = 0.0
+    for a in range(m):
+        for b in range(m):
+            for j in range(n):
+                ds = d_star[a, b, j]
+                lo = math.inf
+                hi = -math.inf
+                for u in range(k):
+                    sv = v[b] * lead_time[a, j, u] + ds
+                    db = dist[b, j, u]
+                    lo = min(lo, sv, db)
+                    hi = max(hi, sv, db)
+                ref = 0.5 * (lo + hi)
+                kap = decay[a, b, j]
+                for u in range(k):
+                    el = kap * ((v[b] * lead_time[a, j, u] + ds) - ref)
+                    eh = -kap * (dist[b, j, u] - ref)
+                    largest = max(largest, abs(el), abs(eh))
+                    glead[a, b, j, u] = math.exp(min(el, MAX_EXPONENT))
+                    ghelp[a, b, j, u] = math.exp(min(eh, MAX_EXPONENT))
+                    if wait:
+                        # Helper-side waited reward R(T + (d_b - d*)^+ / V_b).
+                        wt = max(dist[b, j, u] - ds, 0.0) / v[b]
+                        rwait[a, b, j, u] = reward_scalar(t_end + wt, r_max[j], deadline[j],
+                                                          alpha[j], beta[j])
+    return dist, travel, lead_time, rew, glead, ghelp, rwait, largest
 
 
 def product_best(
@@ -206,14 +249,15 @@ def product_best(
     value = _product_kernel(
         choice, counts, terms.travel, terms.dist, terms.lead_time, terms.reward, terms.cost,
         terms.glead, terms.ghelp, terms.rwait, terms.speeds, terms.d_star, terms.p_max,
-        terms.p_min, best_idx, out,
+        terms.p_min, best_idx, out, terms.wait,
     )
     return float(value), best_idx, total, out
 
 
 @nb.njit(cache=True)
 def _product_kernel(choice, counts, travel, dist, lead_time, rew, cost, glead, ghelp, rwait,
-                    speeds, d_star, p_max, p_min, best_idx, out):  # pragma: no cover - compiled
+                    speeds, d_star, p_max, p_min, best_idx, out,
+                    wait):  # pragma: no cover - compiled
     m = travel.shape[0]
     n = travel.shape[1]
     last = m - 1
@@ -284,7 +328,9 @@ def _product_kernel(choice, counts, travel, dist, lead_time, rew, cost, glead, g
                 else:
                     p = p_min[a, b, j] + (p_max[a, b, j] - p_min[a, b, j]) * (
                         glead[a, b, j, ua] * ghelp[a, b, j, ub])
-                base = max(rw_a * p, min(rw_a, rwait[a, b, j, ub]) * p_max[a, b, j])
+                base = rw_a * p
+                if wait:
+                    base = max(base, min(rw_a, rwait[a, b, j, ub]) * p_max[a, b, j])
             # Last vehicle leads (a helps): constants of the pair (last, a).
             ds1 = d_star[last, a, j]
             px1 = p_max[last, a, j]
@@ -297,19 +343,34 @@ def _product_kernel(choice, counts, travel, dist, lead_time, rew, cost, glead, g
             pn2 = p_min[a, last, j]
             gl2 = glead[a, last, j, ua]
             # Branch-free over the candidates so the loop vectorises; both cases are computed.
-            for c in range(kl):
-                hd1 = d_a - v_a * lt_l[j, c]
-                hd1 = hd1 if hd1 > 0.0 else 0.0
-                g1 = pn1 + (px1 - pn1) * (gl_l[a, j, c] * gh1)
-                v1 = rw_l[j, c] * (px1 if hd1 < ds1 else g1)
-                v1 = max(v1, min(rw_l[j, c], rwt1) * px1)
-                hd2 = di_l[j, c] - v_l * lt_a
-                hd2 = hd2 if hd2 > 0.0 else 0.0
-                g2 = pn2 + (px2 - pn2) * (gl2 * gh_l[a, j, c])
-                v2 = rw_a * (px2 if hd2 < ds2 else g2)
-                v2 = max(v2, min(rw_a, rw_h[a, j, c]) * px2)
-                t = tr_l[j, c]
-                acc[c] += v1 if t < t1 else (v2 if t < t2 else base)
+            # Two copies: without waiting, max(R p, 0) = R p, and the loop skips that work.
+            if wait:
+                for c in range(kl):
+                    hd1 = d_a - v_a * lt_l[j, c]
+                    hd1 = hd1 if hd1 > 0.0 else 0.0
+                    g1 = pn1 + (px1 - pn1) * (gl_l[a, j, c] * gh1)
+                    v1 = rw_l[j, c] * (px1 if hd1 < ds1 else g1)
+                    v1 = max(v1, min(rw_l[j, c], rwt1) * px1)
+                    hd2 = di_l[j, c] - v_l * lt_a
+                    hd2 = hd2 if hd2 > 0.0 else 0.0
+                    g2 = pn2 + (px2 - pn2) * (gl2 * gh_l[a, j, c])
+                    v2 = rw_a * (px2 if hd2 < ds2 else g2)
+                    v2 = max(v2, min(rw_a, rw_h[a, j, c]) * px2)
+                    t = tr_l[j, c]
+                    acc[c] += v1 if t < t1 else (v2 if t < t2 else base)
+            else:
+                # 1-D rows: plain strided loads, which LLVM vectorises more readily.
+                lt_r, rw_r, di_r, tr_r = lt_l[j], rw_l[j], di_l[j], tr_l[j]
+                gl_r, gh_r = gl_l[a, j], gh_l[a, j]
+                for c in range(kl):
+                    hd1 = d_a - v_a * lt_r[c]
+                    hd1 = hd1 if hd1 > 0.0 else 0.0
+                    v1 = rw_r[c] * (px1 if hd1 < ds1 else pn1 + (px1 - pn1) * (gl_r[c] * gh1))
+                    hd2 = di_r[c] - v_l * lt_a
+                    hd2 = hd2 if hd2 > 0.0 else 0.0
+                    v2 = rw_a * (px2 if hd2 < ds2 else pn2 + (px2 - pn2) * (gl2 * gh_r[c]))
+                    t = tr_r[c]
+                    acc[c] += v1 if t < t1 else (v2 if t < t2 else base)
         for c in range(kl):
             if store:
                 out[k] = acc[c]
@@ -343,4 +404,6 @@ def warm_up() -> None:
     flat = np.ones((2, 2, 1))
     _product_kernel(np.zeros((2, 2), dtype=np.int64), np.full(2, 2, dtype=np.int64), one, one,
                     one, one, np.zeros((2, 2)), pair, pair, pair, np.ones(2), flat, flat, flat,
-                    np.zeros(2, dtype=np.int64), np.empty(0))
+                    np.zeros(2, dtype=np.int64), np.empty(0), False)
+    _tables(np.zeros((2, 1, 2)), np.ones(2), np.zeros((1, 2)), np.zeros(1), 0.0, np.ones(1),
+            np.ones(1), np.ones(1) * 0.5, np.ones(1), flat, flat, False)

@@ -48,8 +48,10 @@ class RolloutOptions:
         Include the two tangent headings (hold near a target for the partner).
     """
 
-    candidates: int = 4
-    passes: int = 2
+    # 8 and 4 (was 4 and 2): 0.6 % more mission reward at m10n50 for no measurable time, since
+    # a sweep that changes nothing ends the search (reports/scale.md, default-solver table).
+    candidates: int = 8
+    passes: int = 4
     loiter: bool = True
 
     def __post_init__(self) -> None:
