@@ -54,6 +54,11 @@ from crh_opt.fileio import atomic_write_text
 ROOT = Path(__file__).resolve().parent.parent
 
 BASELINE = ROOT / "benchmarks" / "baseline.json"
+# The two files `main` writes in github-action-benchmark's format, published by
+# .github/workflows/benchmarks.yml: quality figures (customBiggerIsBetter) and times
+# (customSmallerIsBetter).
+QUALITY_FILE = ROOT / "reports" / "bench.json"
+TIMES_FILE = ROOT / "reports" / "bench_times.json"
 TOLERANCE = 0.02
 TIME_LIMIT = 1.5
 MIN_GATED = 1.0
@@ -255,8 +260,8 @@ def main(argv: list[str] | None = None) -> int:
                 for k, v in times.items()]
     smaller += [{"name": "cpu seconds reference", "unit": "s", "value": round(reference, 4)},
                 {"name": "seconds suite total", "unit": "s", "value": round(total, 2)}]
-    atomic_write_text(ROOT / "reports" / "bench.json", json.dumps(bigger, indent=1) + "\n")
-    atomic_write_text(ROOT / "reports" / "bench_times.json", json.dumps(smaller, indent=1) + "\n")
+    atomic_write_text(QUALITY_FILE, json.dumps(bigger, indent=1) + "\n")
+    atomic_write_text(TIMES_FILE, json.dumps(smaller, indent=1) + "\n")
     print(f"suite ran in {total:.1f} s (reference computation {reference * 1e3:.1f} ms CPU); "
           + ", ".join(f"{k}: {v:.4f}" for k, v in quality.items() if k.endswith(("mean", "worst")))
           + "; " + ", ".join(f"{k}: {v:.2f}x ref" for k, v in ratios.items()

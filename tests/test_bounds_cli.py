@@ -61,6 +61,37 @@ def test_bound_text_and_too_large(cli: Cli, tmp_path: Path) -> None:
     assert proc.returncode == 0 and proc.stdout.startswith("assignment: bound ")
 
 
+def test_bound_text_labels_the_time_figures(cli: Cli) -> None:
+    """Text output: an aligned row per method whose time columns say which is which (the ES
+    time lower bound is the one `crh-opt table` reports), wall seconds apart from mission
+    time; one method's block labels each figure the same way. Numbers match the JSON."""
+    doc = json.loads(cli("bound", FIG4, "--json").stdout)
+    run = cli("bound", FIG4)
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.splitlines()
+    assert lines[0] == f"paper_fig4: tightest bound {doc['bound']:.6g} (exhaustive)"
+    header = lines[2].split()
+    assert header[:4] == ["method", "reward", "bound", "feasible"] and header[-1] == "status"
+    assert "ES time LB" in lines[2] and "best seq time" in lines[2] and "wall s" in lines[2]
+    for k, r in enumerate(doc["results"]):
+        cells = lines[3 + k].split()
+        assert cells[0] == r["method"] and cells[1] == f"{r['bound']:.6g}"
+        assert " ".join(cells[8:]) == r["status"]
+    ex = lines[3].split()
+    assert ex[4:7] == [f"{doc['min_completion_time']:.6g}",
+                       f"{doc['completion_time_of_best']:.6g}",
+                       f"{doc['results'][0]['time_lower_bound']:.6g}"]
+    assert "Times are mission time, except wall s (seconds of computation)." in lines
+    assert any(ln.startswith("ES time LB: ") and "crh-opt table" in ln for ln in lines)
+    assert "best sequence of the exhaustive search (6 visits, mission time):" in run.stdout
+    one = cli("bound", FIG4, "--method", "exhaustive").stdout.splitlines()
+    es = next(ln for ln in one if ln.startswith("  ES time lower bound "))
+    assert f" {doc['min_completion_time']:.6g} " in es and "crh-opt table" in es
+    assert any(ln.startswith("  completion of best sequence ") and "not a bound" in ln
+               for ln in one)
+    assert any(ln.startswith("  work ") and "s wall time" in ln for ln in one)
+
+
 def test_bound_bad_input_is_one_line(cli: Cli, tmp_path: Path) -> None:
     """Bad method, bad time limit and a one-vehicle scenario: exit 2, one clear line."""
     assert_clean_error(cli("bound", FIG4, "--method", "bogus"), "--method", "bogus")

@@ -4,6 +4,7 @@ and a few runs of the installed ``crh-opt`` command as a user would."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from collections.abc import Callable
@@ -95,6 +96,35 @@ def test_plan_and_evaluate_agree(cli: Cli) -> None:
     j = json.loads(ev.stdout)["J"]
     assert j == pytest.approx(doc["objective"], rel=1e-12)
     assert j == pytest.approx(expected_reward(sc, doc["horizon"], x), rel=1e-12)
+
+
+def test_plan_text_is_an_aligned_block(cli: Cli) -> None:
+    """plan without --json: a heading, labelled horizons and objective, one row per vehicle
+    with its heading in degrees (and radians), and the solver's stats with units; the numbers
+    are those of the (unchanged) --json document."""
+    doc = json.loads(cli("plan", FIG3, "--json").stdout)
+    assert set(doc) == {"format", "scenario", "solver", "formulation", "time", "horizon",
+                        "action_horizon", "vehicles", "headings", "objective", "evaluations",
+                        "elapsed_s", "status", "info"}
+    run = cli("plan", FIG3)
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.splitlines()
+    assert lines[0] == "P_0 of paper_fig3 at t = 0"
+    assert "[" not in run.stdout and "{" not in run.stdout  # no raw Python lists or dicts
+    fields = {ln.split("  ")[1].strip(): ln.split("  ", 2)[2].strip()
+              for ln in lines[1:6]}
+    assert fields["solver"] == "grid (status ok)" and fields["formulation"] == "paper"
+    assert fields["horizon H"] == f"{doc['horizon']:.4f} mission time units"
+    assert fields["objective J"] == f"{doc['objective']:.4f}"
+    head = lines.index("  vehicle  heading (deg)  heading (rad)")
+    for k, (vid, u) in enumerate(zip(doc["vehicles"], doc["headings"], strict=True)):
+        name, deg, rad = lines[head + 1 + k].split()
+        assert name == vid and float(deg) == pytest.approx(np.degrees(u), abs=0.005)
+        assert float(rad) == pytest.approx(u, abs=5e-5)
+    stats = run.stdout.split("  solver stats\n", 1)[1]
+    assert f"evaluations of J   {doc['evaluations']}" in stats
+    assert re.search(r"solve time \(wall\)  [0-9.]+ (ms|s)\n", stats)
+    assert "strategy           product" in stats
 
 
 def test_validate(cli: Cli, tmp_path: Path) -> None:

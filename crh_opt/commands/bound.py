@@ -96,8 +96,7 @@ def run(args: argparse.Namespace) -> int:
     timing = not args.no_timing
     if args.method != "all":
         doc = {**results[0].to_dict(timing), "scenario": sc.name}
-        text = dumps(doc) if args.json else results[0].summary()
-        emit(text, None)
+        emit(dumps(doc) if args.json else format_method(doc), None)
         return 0
     valid = [r for r in results if r.ok]
     best = min(valid, key=lambda r: r.bound if r.bound is not None else math.inf, default=None)
@@ -116,10 +115,124 @@ def run(args: argparse.Namespace) -> int:
         "status": best.status if best is not None else "failed: no method established a bound",
         "results": [r.to_dict(timing) for r in results],
     }
-    if args.json:
-        emit(dumps(doc), None)
-    else:
-        head = (f"{sc.name}: tightest bound {doc['bound']} ({doc['bound_method']})"
-                if best is not None else f"{sc.name}: no bound established")
-        emit("\n".join([head, *(r.summary() for r in results)]), None)
+    emit(dumps(doc) if args.json else format_all(doc), None)
     return 0
+
+
+# -- text output ---------------------------------------------------------------------------------
+# Three completion-time figures are mission time; only the wall time is seconds. `crh-opt table`
+# (crh_opt.table) reports min_completion_time as its "ES time lower bound", so the text says so.
+ES_TIME = ("least completion time over all visiting sequences: the ES time lower bound of "
+           "`crh-opt table`")
+BEST_TIME = "last visit of the bound's best sequence (not a bound)"
+TREE_TIME = "spanning-tree completion-time lower bound, valid for any N"
+TABLE_LEGEND = [
+    "Times are mission time, except wall s (seconds of computation).",
+    f"ES time LB: {ES_TIME} (exhaustive only).",
+    f"best seq time: {BEST_TIME}.",
+    f"tree time LB: {TREE_TIME}.",
+]
+
+
+def _num(x: float | None) -> str:
+    return "-" if x is None else f"{x:.6g}"
+
+
+def _wall(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3f}"
+
+
+def _aligned(header: list[str], rows: list[list[str]], indent: str = "  ") -> list[str]:
+    """Columns padded to their widest cell, one line per row.
+
+    The first column is left-aligned and so is a last column named ``status`` (free text); the
+    others, numbers, are right-aligned.
+    """
+    widths = [max(len(r[k]) for r in [header, *rows]) for k in range(len(header))]
+    left = {0} | ({len(header) - 1} if header[-1] == "status" else set())
+
+    def line(cells: list[str]) -> str:
+        out = [c.ljust(w) if k in left else c.rjust(w)
+               for k, (c, w) in enumerate(zip(cells, widths, strict=True))]
+        return (indent + "  ".join(out)).rstrip()
+
+    return [line(header), *(line(r) for r in rows)]
+
+
+def _sequence(doc: dict[str, Any], title: str) -> list[str]:
+    if not doc["sequence"]:
+        return []
+    header = ["target", "lead", "helper", "visit time", "helper distance", "p", "reward"]
+    rows = [[v["target"], v["lead"], v["helper"], f"{v['time']:.4f}",
+             f"{v['helper_distance']:.4f}", f"{v['probability']:g}", f"{v['reward']:.4f}"]
+            for v in doc["sequence"]]
+    return ["", f"  {title} ({len(rows)} visits, mission time):", *_aligned(header, rows, "    ")]
+
+
+def format_method(doc: dict[str, Any]) -> str:
+    """One method's ``crh-bound/1`` document as text.
+
+    Parameters
+    ----------
+    doc : dict
+        A method's document (``BoundResult.to_dict``).
+
+    Returns
+    -------
+    str
+        A first line ``METHOD: bound B [STATUS]``, the reward figures, the three
+        completion-time figures each saying what it is (and which one `crh-opt table`
+        reports), the work done (evaluations, wall seconds), the best sequence (exhaustive
+        only) and the model's notes.
+    """
+    gap = "" if doc["gap"] is None else f"  (gap {doc['gap']:.4g})"
+    work = f"{doc['evaluations']} evaluations"
+    if doc["elapsed_s"] is not None:
+        work += f", {doc['elapsed_s']:.3f} s wall time"
+    times = [("ES time lower bound", doc["min_completion_time"], ES_TIME),
+             ("completion of best sequence", doc["completion_time_of_best"], BEST_TIME),
+             ("tree time lower bound", doc["time_lower_bound"], TREE_TIME)]
+    rows = [("reward upper bound", _num(doc["bound"])),
+            ("feasible sequence value", _num(doc["feasible_value"]) + gap)]
+    rows += [(label, f"{_num(value):<9} mission time; {what}") for label, value, what in times]
+    rows.append(("work", work))
+    width = max(len(k) for k, _ in rows)
+    lines = [f"{doc['method']}: bound {_num(doc['bound'])} [{doc['status']}]"]
+    lines += [f"  {k:<{width}}  {v}" for k, v in rows]
+    lines += _sequence(doc, "best sequence")
+    lines += [f"  note: {n}" for n in doc["notes"]]
+    return "\n".join(lines)
+
+
+def format_all(doc: dict[str, Any]) -> str:
+    """The ``--method all`` document as text: one aligned row per method.
+
+    Parameters
+    ----------
+    doc : dict
+        The document ``crh-opt bound --json`` prints for ``--method all``.
+
+    Returns
+    -------
+    str
+        The tightest bound, a table (reward bound, feasible value, gap, the three labelled
+        completion-time figures, wall seconds, status), the exhaustive method's best sequence,
+        the model's notes and a legend saying which time is which.
+    """
+    results = doc["results"]
+    head = (f"{doc['scenario']}: tightest bound {_num(doc['bound'])} ({doc['bound_method']})"
+            if doc["bound"] is not None else f"{doc['scenario']}: no bound established")
+    header = ["method", "reward bound", "feasible", "gap", "ES time LB", "best seq time",
+              "tree time LB", "wall s", "status"]
+    rows = [[r["method"], _num(r["bound"]), _num(r["feasible_value"]),
+             "-" if r["gap"] is None else f"{r['gap']:.4g}", _num(r["min_completion_time"]),
+             _num(r["completion_time_of_best"]), _num(r["time_lower_bound"]),
+             _wall(r["elapsed_s"]), r["status"]] for r in results]
+    lines = [head, "", *_aligned(header, rows)]
+    exhaustive = next((r for r in results if r["method"] == "exhaustive"), None)
+    if exhaustive is not None:
+        lines += _sequence(exhaustive, "best sequence of the exhaustive search")
+    notes = list(dict.fromkeys(n for r in results for n in r["notes"]))
+    lines += [f"  note: {n}" for n in notes]
+    lines += ["", *TABLE_LEGEND]
+    return "\n".join(lines)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from typing import Any
 
@@ -65,8 +66,67 @@ def run(args: argparse.Namespace) -> int:
             "status": result.status,
             "info": result.info,
         }
-    if args.json:
-        emit(dumps(doc), None)
-    else:
-        emit("\n".join(f"{k}: {v}" for k, v in doc.items()), None)
+    emit(dumps(doc) if args.json else format_plan(doc), None)
     return 0
+
+
+def _number(value: Any, digits: int = 4) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.{digits}f}"
+
+
+def _seconds(value: float) -> str:
+    return f"{value * 1e3:.3f} ms" if value < 1.0 else f"{value:.3f} s"
+
+
+def _info_value(key: str, value: Any) -> str:
+    """One ``info`` entry as text (seconds with their unit, floats to 6 digits)."""
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, float):
+        return _seconds(value) if key.endswith("_s") else f"{value:.6g}"
+    if isinstance(value, (int, str)):
+        return str(value)
+    return json.dumps(value, separators=(", ", ": "))
+
+
+def format_plan(doc: dict[str, Any]) -> str:
+    """The ``crh-plan/1`` document as an aligned text block.
+
+    Parameters
+    ----------
+    doc : dict
+        What ``crh-opt plan --json`` prints.
+
+    Returns
+    -------
+    str
+        A heading line; solver, formulation, the horizons (mission time units) and the
+        objective J; the heading of each vehicle in degrees (counter-clockwise from +x,
+        wrapped to [-180, 180]) and as solved, in radians; the solver's stats (evaluations of
+        J, wall time, then its own ``info``).
+    """
+    if doc["status"] == "idle":
+        return f"P_0 of {doc['scenario']}: idle ({doc['reason']})"
+    rows = [
+        ("solver", f"{doc['solver']} (status {doc['status']})"),
+        ("formulation", doc["formulation"]),
+        ("horizon H", f"{_number(doc['horizon'])} mission time units"),
+        ("action horizon h", f"{_number(doc['action_horizon'])} mission time units"),
+        ("objective J", _number(doc["objective"])),
+    ]
+    width = max(len(k) for k, _ in rows)
+    lines = [f"P_0 of {doc['scenario']} at t = {doc['time']:g}"]
+    lines += [f"  {k:<{width}}  {v}" for k, v in rows]
+    vid = max(len("vehicle"), *(len(v) for v in doc["vehicles"]))
+    lines += ["", f"  {'vehicle':<{vid}}  heading (deg)  heading (rad)"]
+    for v, u in zip(doc["vehicles"], doc["headings"], strict=True):
+        degrees = math.degrees(math.remainder(u, math.tau)) + 0.0  # [-180, 180], never -0
+        lines.append(f"  {v:<{vid}}  {degrees:13.2f}  {u:13.4f}")
+    stats = [("evaluations of J", str(doc["evaluations"])),
+             ("solve time (wall)", _seconds(doc["elapsed_s"]))]
+    stats += [(str(k), _info_value(str(k), v)) for k, v in doc["info"].items()]
+    width = max(len(k) for k, _ in stats)
+    lines += ["", "  solver stats"] + [f"    {k:<{width}}  {v}" for k, v in stats]
+    return "\n".join(lines)
