@@ -29,6 +29,8 @@ COMMANDS: dict[str, str] = {
     "sweep-report": "crh_opt.commands.sweep_report",
     "table": "crh_opt.commands.table",
     "bound": "crh_opt.commands.bound",
+    "compare": "crh_opt.commands.compare",
+    "schema": "crh_opt.commands.schema",
 }
 
 

@@ -4,6 +4,10 @@ One row per scenario: the reward upper bound (exhaustive search under the step-p
 by default), the CRH expected reward, the ES time lower bound (the least completion time over all
 visiting sequences), the CRH completion time, their ratios, the bound's method and status, and
 the solver's own stats. Written as Markdown, LaTeX (booktabs), CSV, JSON and a figure.
+
+Several formulations side by side (`multi_row`): the bound figures once per scenario, then one
+column group per formulation (its reward, completion time, ratios and solver stats). With one
+formulation the table is the single-formulation one (`table_row`).
 """
 
 from __future__ import annotations
@@ -30,6 +34,20 @@ COLUMNS = [
     ("time_ratio_to_min", "CRH time / min time"),
 ]
 
+BOOKTABS_NOTE = r"% needs \usepackage{booktabs} in the preamble"
+
+SHARED_KEYS = ("scenario", "bound", "time_lower_bound", "bound_completion_time", "bound_method",
+               "bound_status", "bound_elapsed_s")
+"""Row fields that depend on the scenario only: shown once when formulations sit side by side."""
+
+GROUP_COLUMNS = [
+    ("reward", "CRH reward"),
+    ("reward_ratio", "CRH / bound"),
+    ("completion_time", "CRH time"),
+    ("time_ratio_to_min", "CRH time / min time"),
+]
+"""The columns of each formulation's group."""
+
 
 def table_row(
     scenario: Scenario,
@@ -38,6 +56,7 @@ def table_row(
     formulation: str | None = None,
     bound_method: str = "exhaustive",
     seed: int = 0,
+    bound: Any = None,
 ) -> dict[str, Any]:
     """Simulate one scenario and bound it: one row of the table.
 
@@ -55,6 +74,9 @@ def table_row(
         Registered bound method of the ``bounds`` package.
     seed : int
         The run's seed.
+    bound : object, optional
+        The scenario's bound result by ``bound_method`` (`compute_bound`), when already
+        computed.
 
     Returns
     -------
@@ -64,7 +86,7 @@ def table_row(
     from crh_opt.api import simulate
 
     result = simulate(scenario, solver, solver_options, formulation, seed)
-    b = compute_bound(scenario, bound_method)
+    b = compute_bound(scenario, bound_method) if bound is None else bound
     reward, done = result.total_reward, result.completion_time
     return {
         "scenario": scenario.name,
@@ -84,6 +106,55 @@ def table_row(
         "solve_time_s": result.solve_time_s,
         "evaluations": sum(s.evaluations for s in result.steps),
     }
+
+
+def multi_row(
+    scenario: Scenario,
+    formulations: Sequence[str],
+    solver: str | None = None,
+    solver_options: Mapping[str, Any] | None = None,
+    bound_method: str = "exhaustive",
+    seed: int = 0,
+) -> dict[str, Any]:
+    """One row of a table with several formulations side by side.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission.
+    formulations : sequence of str
+        The formulations, in column-group order (distinct).
+    solver : str, optional
+        P_k solver (each formulation's own by default).
+    solver_options : Mapping, optional
+        Its options.
+    bound_method : str
+        Registered bound method (computed once for the scenario).
+    seed : int
+        The runs' seed (the same for every formulation).
+
+    Returns
+    -------
+    dict
+        The `SHARED_KEYS` fields, then ``formulations``: formulation -> the other fields of
+        its `table_row`.
+    """
+    b = compute_bound(scenario, bound_method)
+    row: dict[str, Any] = {}
+    groups: dict[str, dict[str, Any]] = {}
+    for f in formulations:
+        full = table_row(scenario, solver, solver_options, f, bound_method, seed, bound=b)
+        row.update({k: full[k] for k in SHARED_KEYS})
+        groups[f] = {k: v for k, v in full.items() if k not in SHARED_KEYS}
+    row["formulations"] = groups
+    return row
+
+
+def _groups(rows: Sequence[dict[str, Any]]) -> list[str] | None:
+    """The formulations of a side-by-side table (None for a single-formulation one)."""
+    if rows and "formulations" in rows[0]:
+        return list(rows[0]["formulations"])
+    return None
 
 
 def _cell(value: Any, digits: int = 4) -> str:
@@ -109,13 +180,30 @@ def markdown(rows: Sequence[dict[str, Any]], command: str) -> str:
     str
         Markdown text.
     """
-    head = "| " + " | ".join(h for _, h in COLUMNS) + " | bound method | solver s |"
-    lines = ["# Bound versus CRH (Table I)", "", f"Command: `{command}`", "", head,
-             "|" + "---|" * (len(COLUMNS) + 2)]
-    for r in rows:
-        cells = [_cell(r[k]) for k, _ in COLUMNS]
-        lines.append("| " + " | ".join(cells) + f" | {r['bound_method']} ({r['bound_status']}) | "
-                     f"{r['solve_time_s']:.3f} |")
+    groups = _groups(rows)
+    if groups is None:
+        head = "| " + " | ".join(h for _, h in COLUMNS) + " | bound method | solver s |"
+        lines = ["# Bound versus CRH (Table I)", "", f"Command: `{command}`", "", head,
+                 "|" + "---|" * (len(COLUMNS) + 2)]
+        for r in rows:
+            cells = [_cell(r[k]) for k, _ in COLUMNS]
+            lines.append("| " + " | ".join(cells) + f" | {r['bound_method']} "
+                         f"({r['bound_status']}) | {r['solve_time_s']:.3f} |")
+    else:
+        heads = ["Case", "ES reward upper bound", "ES time lower bound"]
+        heads += [f"{f}: {h}" for f in groups for _, h in [*GROUP_COLUMNS, ("", "solver s")]]
+        heads.append("bound method")
+        lines = ["# Bound versus CRH (Table I)", "", f"Command: `{command}`", "",
+                 "One column group per formulation: "
+                 + ", ".join(f"`{f}`" for f in groups) + ".", "",
+                 "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+        for r in rows:
+            cells = [_cell(r["scenario"]), _cell(r["bound"]), _cell(r["time_lower_bound"])]
+            for f in groups:
+                g = r["formulations"][f]
+                cells += [_cell(g[k]) for k, _ in GROUP_COLUMNS] + [f"{g['solve_time_s']:.3f}"]
+            cells.append(f"{r['bound_method']} ({r['bound_status']})")
+            lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "ES time lower bound: least completion time over all visiting sequences of the "
               "step model (the paper's). CRH time: time of the last capture. A ratio above 1 is "
               "possible: like the paper's, the bound is approximate, an optimum over the "
@@ -136,19 +224,73 @@ def latex(rows: Sequence[dict[str, Any]]) -> str:
     Returns
     -------
     str
-        LaTeX source.
+        LaTeX source; its first line is a comment saying that it needs booktabs. With several
+        formulations, one multicolumn group per formulation.
     """
-    lines = [r"\begin{table}[t]", r"\centering", r"\begin{tabular}{l" + "r" * 6 + "}",
-             r"\toprule",
-             r"Case & ES reward bound & CRH reward & ratio & ES time bound & CRH time & ratio \\",
-             r"\midrule"]
-    for r in rows:
-        name = str(r["scenario"]).replace("_", r"\_")
-        lines.append(f"{name} & " + " & ".join(_cell(r[k]) for k, _ in COLUMNS[1:]) + r" \\")
+    groups = _groups(rows)
+    lines = [BOOKTABS_NOTE, r"\begin{table}[t]", r"\centering"]
+    if groups is None:
+        lines += [r"\begin{tabular}{l" + "r" * 6 + "}", r"\toprule",
+                  r"Case & ES reward bound & CRH reward & ratio & ES time bound & CRH time & "
+                  r"ratio \\", r"\midrule"]
+        for r in rows:
+            name = str(r["scenario"]).replace("_", r"\_")
+            lines.append(f"{name} & " + " & ".join(_cell(r[k]) for k, _ in COLUMNS[1:])
+                         + r" \\")
+    else:
+        width = len(GROUP_COLUMNS)
+        spans = " & ".join(rf"\multicolumn{{{width}}}{{c}}{{{_tex(f)}}}" for f in groups)
+        rules = " ".join(rf"\cmidrule(lr){{{4 + i * width}-{3 + (i + 1) * width}}}"
+                         for i in range(len(groups)))
+        lines += [r"\begin{tabular}{lrr" + "r" * (width * len(groups)) + "}", r"\toprule",
+                  rf" & & & {spans} \\", rules,
+                  "Case & ES reward bound & ES time bound & "
+                  + " & ".join(["CRH reward & ratio & CRH time & ratio"] * len(groups))
+                  + r" \\", r"\midrule"]
+        for r in rows:
+            cells = [_tex(str(r["scenario"])), _cell(r["bound"]), _cell(r["time_lower_bound"])]
+            for f in groups:
+                cells += [_cell(r["formulations"][f][k]) for k, _ in GROUP_COLUMNS]
+            lines.append(" & ".join(cells) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}",
               r"\caption{Comparison between the CRH controller and approximate bounds.}",
               r"\end{table}"]
     return "\n".join(lines) + "\n"
+
+
+def _tex(text: str) -> str:
+    table = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
+             "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
+             "^": r"\textasciicircum{}"}
+    return "".join(table.get(ch, ch) for ch in text)
+
+
+def flat_rows(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[dict[str, Any]]]:
+    """The rows as CSV fields and flat records (the solver dicts left out).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Rows from `table_row` or `multi_row`.
+
+    Returns
+    -------
+    fields : list of str
+        Column names: a single-formulation table's row keys; for several formulations the
+        `SHARED_KEYS`, then each formulation's fields as ``FIELD[FORMULATION]``, group by group.
+    records : list of dict
+        One per row.
+    """
+    groups = _groups(rows)
+    if groups is None:
+        fields = [k for k in rows[0] if k != "solver"] if rows else []
+        return fields, [{k: r[k] for k in fields} for r in rows]
+    per = [k for k in rows[0]["formulations"][groups[0]] if k != "solver"]
+    fields = [*SHARED_KEYS, *(f"{k}[{f}]" for f in groups for k in per)]
+    records = [{**{k: r[k] for k in SHARED_KEYS},
+                **{f"{k}[{f}]": r["formulations"][f][k] for f in groups for k in per}}
+               for r in rows]
+    return fields, records
 
 
 def write_table(rows: Sequence[dict[str, Any]], out: str | Path, command: str,
@@ -158,7 +300,8 @@ def write_table(rows: Sequence[dict[str, Any]], out: str | Path, command: str,
     Parameters
     ----------
     rows : sequence of dict
-        Rows from `table_row`.
+        Rows from `table_row`, or from `multi_row` (several formulations side by side; the
+        JSON is then ``crh-table-multi/1``, with each row's formulations nested).
     out : str or Path
         Output directory (must exist).
     command : str
@@ -170,14 +313,18 @@ def write_table(rows: Sequence[dict[str, Any]], out: str | Path, command: str,
     atomic_write_text(base.with_suffix(".md"), markdown(rows, command))
     atomic_write_text(base.with_suffix(".tex"), latex(rows))
     buf = io.StringIO()
-    fields = [k for k in rows[0] if k != "solver"] if rows else []
+    fields, records = flat_rows(rows)
     writer = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore")
     writer.writeheader()
-    writer.writerows(rows)
+    writer.writerows(records)
     atomic_write_text(base.with_suffix(".csv"), buf.getvalue())
-    atomic_write_text(base.with_suffix(".json"), json.dumps(
-        {"format": "crh-table/1", "command": command, "rows": list(rows)}, indent=1,
-        allow_nan=False) + "\n")
+    groups = _groups(rows)
+    doc: dict[str, Any] = {"format": "crh-table/1", "command": command, "rows": list(rows)}
+    if groups is not None:
+        doc = {"format": "crh-table-multi/1", "command": command, "formulations": groups,
+               "rows": list(rows)}
+    atomic_write_text(base.with_suffix(".json"), json.dumps(doc, indent=1, allow_nan=False)
+                      + "\n")
     _figure(rows, base.with_suffix(".png"))
 
 
@@ -189,12 +336,19 @@ def _figure(rows: Sequence[dict[str, Any]], path: Path) -> None:
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     x = range(len(rows))
-    ax.bar([i - 0.2 for i in x], [r["bound"] or 0 for r in rows], width=0.4, label="bound")
-    ax.bar([i + 0.2 for i in x], [r["reward"] for r in rows], width=0.4, label="CRH reward")
-    for i, r in enumerate(rows):
-        if r["reward_ratio"] is not None:
-            ax.annotate(f"{r['reward_ratio']:.2f}", (i + 0.2, r["reward"]), ha="center",
-                        va="bottom", fontsize=7)
+    groups = _groups(rows)
+    series = ([("CRH reward", list(rows))] if groups is None else
+              [(f"CRH {f}", [r["formulations"][f] for r in rows]) for f in groups])
+    width = 0.8 / (1 + len(series))
+    ax.bar([i - 0.4 + width / 2 for i in x], [r["bound"] or 0 for r in rows], width=width,
+           label="bound")
+    for s, (label, members) in enumerate(series, start=1):
+        pos = [i - 0.4 + width * (s + 0.5) for i in x]
+        ax.bar(pos, [m["reward"] for m in members], width=width, label=label)
+        for p, m in zip(pos, members, strict=True):
+            if m["reward_ratio"] is not None:
+                ax.annotate(f"{m['reward_ratio']:.2f}", (p, m["reward"]), ha="center",
+                            va="bottom", fontsize=7)
     ax.set_xticks(list(x), [str(r["scenario"]) for r in rows], rotation=20, fontsize=7)
     ax.set_ylabel("reward")
     ax.legend(fontsize=8)

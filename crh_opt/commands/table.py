@@ -6,7 +6,25 @@ import argparse
 import shlex
 import sys
 
-from crh_opt.commands.common import formulation_name, solver_options
+from crh_opt.commands.common import formulation_name, seed_value, solver_options
+
+
+def formulation_list(text: str) -> list[str]:
+    """Validate a ``--formulation`` value that may name several formulations (argparse type).
+
+    Parameters
+    ----------
+    text : str
+        ``NAME``, ``A,B`` or, when a name carries overrides (``:``), ``A:K=V,K2=V2;B``.
+
+    Returns
+    -------
+    list of str
+        The formulations, each valid.
+    """
+    # As sweep's: ';' separates once overrides (which use ',') appear.
+    return [formulation_name(n.strip())
+            for n in (text.split(";") if ":" in text else text.split(",")) if n.strip()]
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -23,11 +41,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--solver", default=None, choices=list(SOLVERS),
                         help="P_k solver (default: the formulation's own)")
     parser.add_argument("--solver-opt", action="append", default=[], metavar="KEY=VALUE")
-    parser.add_argument("--formulation", default=None, type=formulation_name,
-                        help=f"formulation ({', '.join(FORMULATIONS)}), optional :KEY=VALUE,...")
+    parser.add_argument("--formulation", action="extend", default=[], type=formulation_list,
+                        metavar="NAME[:KEY=VALUE,...]",
+                        help=f"formulation ({', '.join(FORMULATIONS)}), optional :KEY=VALUE,...; "
+                        "repeatable or separated by ',' (';' once overrides appear): one column "
+                        "group per formulation (default: each scenario's own)")
     parser.add_argument("--bound", default="exhaustive", help="bound method (default exhaustive)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default="reports", help="output directory (default reports)")
+    parser.add_argument("--seed", type=seed_value, default=0, metavar="N",
+                        help="the runs' seed, an integer >= 0 (default 0)")
+    parser.add_argument("--out", default="reports",
+                        help="output directory, created if missing (default reports)")
     parser.add_argument("--stem", default="table1", help="file name stem (default table1)")
 
 
@@ -51,18 +74,29 @@ def run(args: argparse.Namespace) -> int:
     from crh_opt.plugins import BOUNDS
     from crh_opt.scenario import load_scenario
     from crh_opt.solving import solver_description
-    from crh_opt.table import markdown, table_row, write_table
+    from crh_opt.table import markdown, multi_row, table_row, write_table
 
     BOUNDS.lookup(args.bound)
-    if not Path(args.out).is_dir():
-        raise OptionError(f"--out {args.out}: no such directory")
-    check_writable(Path(args.out) / f"{args.stem}.md", "--out")
+    formulations = list(args.formulation)
+    twice = sorted({f for f in formulations if formulations.count(f) > 1})
+    if twice:
+        raise OptionError(f"--formulation {twice[0]}: given more than once")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise OptionError(f"--out {args.out}: exists and is not a directory")
     opts = solver_options(args)
     if args.solver is not None:
         solver_description(args.solver, opts)
     scenarios = [load_scenario(p) for p in args.scenarios]  # all validated before any work
-    rows = [table_row(sc, args.solver, opts, args.formulation, args.bound, args.seed)
-            for sc in scenarios]
+    out.mkdir(parents=True, exist_ok=True)
+    check_writable(out / f"{args.stem}.md", "--out")
+    if len(formulations) > 1:
+        rows = [multi_row(sc, formulations, args.solver, opts, args.bound, args.seed)
+                for sc in scenarios]
+    else:
+        formulation = formulations[0] if formulations else None
+        rows = [table_row(sc, args.solver, opts, formulation, args.bound, args.seed)
+                for sc in scenarios]
     command = "crh-opt table " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     write_table(rows, args.out, command, args.stem)
     sys.stdout.write(markdown(rows, command))
