@@ -3,17 +3,30 @@
 A `Family` is a frozen, validated parameter set; `Family.generate(seed)` draws one scenario from
 ``numpy.random.default_rng(seed)`` (so the same family and seed always give the same mission).
 `FAMILIES` names the families used by the shipped sweeps and reports.
+
+A researcher's own family needs no registration: `resolve_family` reads a TOML file of `Family`
+parameters (``my_family.toml``) or derives a family from a registered one
+(``m4n16:targets=20,mission_time=300``), and `family_spec` / `family_from_spec` carry a family's
+resolved parameters as JSON text, which is what sweep tasks send to Dask workers and what sweep
+rows record.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import difflib
+import hashlib
+import json
+import math
+import tomllib
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from crh_opt.errors import OptionError
+from crh_opt.errors import OptionError, ScenarioError
 from crh_opt.scenario import FORMAT, Scenario, parse
 
 
@@ -221,3 +234,255 @@ def get_family(name: str) -> Family:
         return FAMILIES[name]
     except KeyError:
         raise OptionError(f"unknown family {name!r} (choose from {', '.join(FAMILIES)})") from None
+
+
+# -- a researcher's own families: TOML files, overrides, specs --------------------------------
+
+_INTS = ("vehicles", "targets", "emerging", "failures")
+_RANGES = ("reward", "deadline", "appear_window", "fail_window")
+PARAMETERS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Family))
+"""Every `Family` parameter, in declaration order (what a family file may set)."""
+
+
+def family_params(family: Family) -> dict[str, Any]:
+    """A family's parameters as a JSON-ready dict (ranges as two-element lists).
+
+    Parameters
+    ----------
+    family : Family
+        The family.
+
+    Returns
+    -------
+    dict
+        Parameter name -> value, every field of `Family` including ``name``.
+    """
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(family).items()}
+
+
+def family_spec(family: Family) -> str:
+    """The family's resolved parameters as canonical JSON text (picklable, hashable).
+
+    Parameters
+    ----------
+    family : Family
+        The family.
+
+    Returns
+    -------
+    str
+        JSON with sorted keys; `family_from_spec` rebuilds an equal `Family` from it.
+    """
+    return json.dumps(family_params(family), sort_keys=True, allow_nan=False)
+
+
+def family_from_spec(spec: str | Mapping[str, Any]) -> Family:
+    """Rebuild a family from `family_spec` text (or its decoded dict), e.g. on a Dask worker.
+
+    Parameters
+    ----------
+    spec : str or Mapping
+        Output of `family_spec`, or `family_params`.
+
+    Returns
+    -------
+    Family
+        The family, equal to the one the spec was made from.
+    """
+    params = json.loads(spec) if isinstance(spec, str) else dict(spec)
+    kwargs: dict[str, Any] = {k: tuple(v) if k in _RANGES else v for k, v in params.items()}
+    return Family(**kwargs)
+
+
+def family_digest(family: Family) -> str:
+    """A short hash of the family's resolved parameters.
+
+    Parameters
+    ----------
+    family : Family
+        The family.
+
+    Returns
+    -------
+    str
+        12 hex digits of the SHA-256 of `family_spec`.
+    """
+    return hashlib.sha256(family_spec(family).encode()).hexdigest()[:12]
+
+
+def is_registered(family: Family) -> bool:
+    """Whether ``family`` is a registered family (by name and every parameter).
+
+    Parameters
+    ----------
+    family : Family
+        The family.
+
+    Returns
+    -------
+    bool
+        True when `get_family` of its name returns an equal family.
+    """
+    if family.name not in FAMILIES and family.name not in FAMILY_ALIASES:
+        return False
+    return get_family(family.name) == family
+
+
+def resolve_family(text: str) -> Family:
+    """The family named on the command line: registered, derived by overrides, or a TOML file.
+
+    Parameters
+    ----------
+    text : str
+        ``NAME`` (a key of `FAMILIES`), ``NAME:key=value,key=value`` (that family with some
+        parameters changed, named by the whole string) or ``FILE.toml`` (`load_family_file`).
+        A range parameter (``reward``, ``deadline``, ``appear_window``, ``fail_window``) is
+        overridden as ``low..high``, or as one number for both ends.
+
+    Returns
+    -------
+    Family
+        The validated family.
+
+    Raises
+    ------
+    OptionError
+        One line naming the family and the parameter, with a did-you-mean for a misspelt one.
+    """
+    text = text.strip()
+    if text.lower().endswith(".toml"):
+        return load_family_file(text)
+    base_name, sep, overrides = text.partition(":")
+    base = get_family(base_name.strip())
+    if not sep:
+        return base
+    where = f"family {text!r}"
+    values: dict[str, Any] = family_params(base)
+    items = []
+    for item in overrides.split(","):
+        key, eq, raw = (part.strip() for part in item.partition("="))
+        if not eq or not key or not raw:
+            raise OptionError(f"{where}: bad override {item.strip()!r} (expected key=value)")
+        if key not in PARAMETERS or key == "name":
+            raise OptionError(f"{where}: {_unknown_parameter(key)}")
+        values[key] = _from_text(raw, key, where)
+        items.append(f"{key}={raw}")
+    values["name"] = f"{base_name.strip()}:{','.join(items)}"
+    return _validated(values, where)
+
+
+def load_family_file(path: str | Path) -> Family:
+    """Read and validate a TOML file of `Family` parameters.
+
+    Every top-level key is a `Family` parameter (``name``, ``vehicles``, ``targets``,
+    ``area``, ``mission_time``, ``reward = [low, high]``, ...); a parameter left out keeps its
+    default and ``name`` defaults to the file's stem.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.toml`` file.
+
+    Returns
+    -------
+    Family
+        The validated family.
+
+    Raises
+    ------
+    OptionError
+        One line naming the file and the parameter: unknown (with a did-you-mean), of the wrong
+        type, out of range, or drawing an invalid scenario; also a missing or unparsable file,
+        or a file that reuses the name of a registered family with other parameters.
+    """
+    p = Path(path)
+    where = str(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise OptionError(f"{where}: no such family file") from None
+    except OSError as exc:
+        raise OptionError(f"{where}: cannot read family file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise OptionError(f"{where}: family file is not UTF-8 text") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise OptionError(f"{where}: invalid TOML ({exc})") from None
+    for key in data:
+        if key not in PARAMETERS:
+            raise OptionError(f"{where}: {_unknown_parameter(key)}")
+    values = {**family_params(Family()), "name": p.stem, **data}
+    family = _validated(values, where)
+    if (family.name in FAMILIES or family.name in FAMILY_ALIASES) and not is_registered(family):
+        raise OptionError(f"{where}: name: {family.name!r} is a registered family with other "
+                          "parameters; give this family a name of its own")
+    return family
+
+
+def _unknown_parameter(key: str) -> str:
+    allowed = [k for k in PARAMETERS if k != "name"]
+    match = difflib.get_close_matches(key, PARAMETERS, n=1, cutoff=0.75)
+    hint = f"did you mean {match[0]!r}? " if match else ""
+    return f"{key}: unknown family parameter ({hint}parameters: {', '.join(allowed)})"
+
+
+def _from_text(raw: str, key: str, where: str) -> Any:
+    """Convert an override's text by the parameter's type (validated by `_validated`)."""
+    try:
+        if key in _INTS:
+            return int(raw)
+        if key in _RANGES:
+            low, dots, high = raw.partition("..")
+            return [float(low), float(high if dots else low)]
+        return float(raw)
+    except ValueError:
+        kind = ("an integer" if key in _INTS else "low..high (or one number)" if key in _RANGES
+                else "a number")
+        raise OptionError(f"{where}: {key}: expected {kind}, got {raw!r}") from None
+
+
+def _validated(values: Mapping[str, Any], where: str) -> Family:
+    """Type-check every parameter, build the family and draw one mission to check it."""
+    kwargs: dict[str, Any] = {}
+    for key, value in values.items():
+        kwargs[key] = _typed(value, key, where)
+    try:
+        family = Family(**kwargs)
+    except OptionError as exc:
+        problem = str(exc).removeprefix(f"family {kwargs.get('name')}: ")
+        raise OptionError(f"{where}: {problem}") from None
+    try:
+        family.generate(0)
+    except ScenarioError as exc:
+        # Family checks only its own ranges; the scenario validator checks the rest (alpha,
+        # p_max, ...). Name the family parameter behind the scenario field.
+        leaf = exc.field.rsplit(".", 1)[-1]
+        name = leaf if leaf in PARAMETERS else exc.field or "(family)"
+        raise OptionError(f"{where}: {name}: {exc.problem}") from None
+    return family
+
+
+def _typed(value: Any, key: str, where: str) -> Any:
+    what = f"{where}: {key}"
+    if key == "name":
+        if not isinstance(value, str) or not value.strip():
+            raise OptionError(f"{what}: must be a non-empty string, got {value!r}")
+        return value
+    if key in _RANGES:
+        if (not isinstance(value, (list, tuple)) or len(value) != 2
+                or not all(_is_number(v) for v in value)):
+            raise OptionError(f"{what}: must be [low, high] (two numbers), got {value!r}")
+        return (float(value[0]), float(value[1]))
+    if key in _INTS:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise OptionError(f"{what}: must be an integer, got {value!r}")
+        return value
+    if not _is_number(value):
+        raise OptionError(f"{what}: must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _is_number(value: Any) -> bool:
+    return (not isinstance(value, bool) and isinstance(value, (int, float))
+            and math.isfinite(float(value)))

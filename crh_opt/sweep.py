@@ -1,4 +1,4 @@
-"""Sweeps: scenario families x solvers x formulations x policies x seeds, resumable, on Dask.
+"""Sweeps: (families | scenario files) x solvers x formulations x policies x seeds, on Dask.
 
 A sweep is a list of `Task`; each task simulates one mission (and, if asked, computes its
 reward bound) and becomes one JSON row. Rows are appended to a JSONL file, one ``write`` per row
@@ -7,6 +7,20 @@ version). Rerunning the same sweep reads the file, skips every key already there
 rest, so an interrupted sweep resumes where it stopped: nothing written is recomputed or lost. A
 trailing partial line (a kill in the middle of a write) is dropped on resume and its task rerun.
 
+A mission comes from a family (registered, derived by overrides or read from a TOML file:
+`crh_opt.families.resolve_family`) and a seed, or from a scenario file (`ScenarioFile`). Every
+task carries what its worker needs as plain text: the family's resolved parameters
+(`crh_opt.families.family_spec`) or the scenario's validated document, so that a worker never
+reads the user's files or relies on anything registered only in the submitting process. A
+family that is not registered, and every scenario file, also has a hash of its parameters or
+document in the row key: a changed family file or scenario file is run again on resume (its old
+rows stay in the file, under their own key), never answered with stale rows.
+
+Seeds: a family member is drawn from its seed; a scenario file is fixed, so for it the seed
+only seeds the solver's or policy's random generator (sweeps do not draw capture outcomes).
+With a deterministic solver or policy (``grid``, ``rollout``, ``routing``, ...) every seed of a
+scenario file gives the same mission.
+
 Execution uses dask.distributed: a `LocalCluster` of worker processes by default, or an existing
 cluster with ``scheduler=ADDRESS``. Tasks are submitted with ``retries``, so a task whose worker
 dies is run again on another. ``workers=0`` runs in the calling process (debugging, tests).
@@ -14,6 +28,7 @@ dies is run again on another. ``workers=0`` runs in the calling process (debuggi
 
 from __future__ import annotations
 
+import glob
 import hashlib
 import json
 import os
@@ -25,6 +40,7 @@ from typing import Any
 
 from crh_opt.bounding import compute_bound
 from crh_opt.errors import OptionError
+from crh_opt.families import Family
 from crh_opt.metrics import bound_ratios
 
 ROW_FORMAT = "crh-sweep-row/1"
@@ -38,9 +54,10 @@ class Task:
     Attributes
     ----------
     family : str or None
-        Family name (`crh_opt.families.FAMILIES`); None when ``path`` names a scenario file.
+        Family name; None when the mission is a scenario file.
     seed : int
-        The mission's seed: draws the family member and seeds the run.
+        The mission's seed: draws the family member and seeds the run (for a scenario file,
+        only the solver's or policy's generator).
     solver : str
         Registered solver.
     formulation : str
@@ -52,7 +69,18 @@ class Task:
     bound : str or None
         Bound method to compute beside the mission (e.g. ``exhaustive``), or None.
     path : str or None
-        Scenario file, when not drawn from a family.
+        Scenario file as given on the command line, when not drawn from a family.
+    family_spec : str or None
+        The family's resolved parameters (`crh_opt.families.family_spec`), so that a worker
+        needs no registration; None: look ``family`` up in `crh_opt.families.FAMILIES`.
+    family_hash : str or None
+        `crh_opt.families.family_digest`, for a family that is not registered (part of the key);
+        None for a registered family, whose parameters are part of the code version.
+    scenario_doc : str or None
+        The scenario file's validated document as JSON text (what the worker parses); None:
+        the worker reads ``path`` itself.
+    scenario_hash : str or None
+        `ScenarioFile.digest` of ``scenario_doc`` (part of the key).
     """
 
     family: str | None
@@ -63,6 +91,10 @@ class Task:
     solver_options: tuple[tuple[str, str], ...] = ()
     bound: str | None = None
     path: str | None = None
+    family_spec: str | None = None
+    family_hash: str | None = None
+    scenario_doc: str | None = None
+    scenario_hash: str | None = None
 
     @property
     def scenario_name(self) -> str:
@@ -70,6 +102,20 @@ class Task:
         if self.family is not None:
             return f"{self.family}-s{self.seed}"
         return Path(self.path or "scenario").stem
+
+    @property
+    def scenario_id(self) -> str:
+        """The mission's part of the row key.
+
+        ``{family}-s{seed}`` for a registered family (as before user families existed),
+        ``{family}-s{seed}#{family_hash}`` for another family and ``{path}#{scenario_hash}``
+        for a scenario file.
+        """
+        if self.family is not None:
+            return self.scenario_name + (f"#{self.family_hash}" if self.family_hash else "")
+        if self.scenario_hash is not None:
+            return f"{self.path}#{self.scenario_hash}"
+        return self.scenario_name
 
     def key(self, version: str) -> str:
         """The row key for this task under code version ``version``.
@@ -82,11 +128,12 @@ class Task:
         Returns
         -------
         str
-            ``scenario|solver[opts]|formulation|policy|seed|version``.
+            ``scenario|solver[opts]|formulation|policy|seed|bound|version``, the scenario
+            part being `scenario_id`.
         """
         opts = ",".join(f"{k}={v}" for k, v in self.solver_options)
         bound = self.bound or "-"
-        return (f"{self.scenario_name}|{self.solver}[{opts}]|{self.formulation}|{self.policy}|"
+        return (f"{self.scenario_id}|{self.solver}[{opts}]|{self.formulation}|{self.policy}|"
                 f"{self.seed}|{bound}|{version}")
 
 
@@ -111,56 +158,196 @@ def code_version() -> str:
     return f"{crh_opt.__version__}+{digest.hexdigest()[:12]}"
 
 
+@dataclass(frozen=True)
+class ScenarioFile:
+    """A scenario file of a sweep, validated and captured as text for the workers.
+
+    Attributes
+    ----------
+    path : str
+        The file as given (recorded in rows as ``scenario_path``).
+    document : str
+        The validated scenario (`crh_opt.scenario.Scenario.to_dict`) as canonical JSON text.
+    digest : str
+        16 hex digits of the SHA-256 of ``document``: it changes with any field of the mission
+        (so a resumed sweep reruns a changed file), not with reformatting or TOML comments.
+    formulation : str
+        The file's ``controller.formulation`` (the sweep's default formulation for it).
+    """
+
+    path: str
+    document: str
+    digest: str
+    formulation: str
+
+    @classmethod
+    def load(cls, path: str | Path) -> ScenarioFile:
+        """Read and validate a scenario file.
+
+        Parameters
+        ----------
+        path : str or Path
+            A ``.json`` or ``.toml`` scenario file.
+
+        Returns
+        -------
+        ScenarioFile
+            The file's validated content.
+
+        Raises
+        ------
+        ScenarioError
+            One line naming the file, the field and the problem.
+        """
+        from crh_opt.scenario import load_scenario
+
+        sc = load_scenario(path)
+        document = json.dumps(sc.to_dict(), sort_keys=True, allow_nan=False)
+        return cls(path=str(path), document=document,
+                   digest=hashlib.sha256(document.encode()).hexdigest()[:16],
+                   formulation=sc.controller.formulation)
+
+
+def scenario_paths(patterns: Iterable[str], flag: str = "--scenarios") -> list[str]:
+    """Expand scenario file arguments: each a file, or a glob the program expands itself.
+
+    A glob (``*``, ``?``, ``[``, ``**`` for any depth) that the shell did not expand, because
+    it was quoted or matched nothing there, is expanded here, in sorted order. A file named
+    twice (directly or through a glob) is kept once, where it first appears.
+
+    Parameters
+    ----------
+    patterns : iterable of str
+        The arguments.
+    flag : str
+        The option they came from, for messages.
+
+    Returns
+    -------
+    list of str
+        The files, as given or as matched.
+
+    Raises
+    ------
+    OptionError
+        If a plain argument is not an existing file or a glob matches no file.
+    """
+    out: dict[Path, str] = {}
+    for pattern in patterns:
+        if any(c in pattern for c in "*?["):
+            matches = sorted(m for m in glob.glob(pattern, recursive=True) if Path(m).is_file())
+            if not matches:
+                raise OptionError(f"{flag} {pattern!r}: no file matches")
+        elif Path(pattern).is_dir():
+            raise OptionError(f"{flag} {pattern}: is a directory (give files or a glob such as "
+                              f"'{pattern.rstrip('/')}/*.json')")
+        elif not Path(pattern).is_file():
+            raise OptionError(f"{flag} {pattern}: no such file")
+        else:
+            matches = [pattern]
+        for m in matches:
+            out.setdefault(Path(m).resolve(), m)
+    return list(out.values())
+
+
+def _family_fields(family: Family) -> dict[str, Any]:
+    from crh_opt.families import family_digest, family_spec, is_registered
+
+    return {"family": family.name, "family_spec": family_spec(family),
+            "family_hash": None if is_registered(family) else family_digest(family)}
+
+
 def expand(
-    families: Sequence[str],
+    families: Sequence[str | Family],
     seeds: Iterable[int],
     solvers: Sequence[str] = ("",),
     formulations: Sequence[str] = ("paper",),
     policies: Sequence[str] = ("crh",),
     solver_options: dict[str, str] | None = None,
     bound: str | None = None,
+    scenarios: Sequence[str | Path | ScenarioFile] = (),
+    scenario_seeds: Iterable[int] | None = None,
 ) -> list[Task]:
-    """The product families x seeds x solvers x formulations x policies as tasks.
+    """The product (families | scenario files) x solvers x formulations x policies x seeds.
 
     Parameters
     ----------
-    families : sequence of str
-        Family names.
+    families : sequence of str or Family
+        Families: `Family` objects, or text for `crh_opt.families.resolve_family` (a registered
+        name, ``NAME:key=value,...`` or a ``.toml`` file).
     seeds : iterable of int
         Seeds (each a different mission of each family).
     solvers : sequence of str
         Solver names; "" (the default) stands for each formulation's own default solver.
     formulations : sequence of str
-        Formulation names.
+        Formulation names; "" stands for the mission's own (a scenario file's
+        ``controller.formulation``; ``paper`` for a family).
     policies : sequence of str
         Policy names.
     solver_options : dict, optional
         Options applied to every solver.
     bound : str, optional
         Bound method computed for each mission.
+    scenarios : sequence of str, Path or ScenarioFile
+        Scenario files (paths are read and validated here, in the calling process).
+    scenario_seeds : iterable of int, optional
+        Seeds of the scenario files' missions (default: ``seeds``). They only seed the
+        solver's or policy's generator.
 
     Returns
     -------
     list of Task
-        In a fixed order.
+        In a fixed order: families first, then scenario files, each in the order given.
+
+    Raises
+    ------
+    OptionError
+        If two different families share a name, or a solver does not support a formulation.
     """
-    from crh_opt.formulations import get_formulation
-    from crh_opt.solving import check_supported
+    from crh_opt.families import resolve_family
 
     opts = tuple(sorted((solver_options or {}).items()))
     seeds = list(seeds)
-    tasks = []
+    sources: list[tuple[dict[str, Any], str, list[int]]] = []
+    named: dict[str, str] = {}
     for f in families:
-        for sv in solvers:
-            for fo in formulations:
-                # "" stands for the formulation's own default solver, resolved here so that
-                # keys and rows name the solver that ran.
-                solver = sv or get_formulation(fo).default_solver
-                for po in policies:
-                    if po == "crh":
-                        check_supported(solver, get_formulation(fo))
-                    tasks += [Task(family=f, seed=s, solver=solver, formulation=fo, policy=po,
-                                   solver_options=opts, bound=bound) for s in seeds]
+        family = f if isinstance(f, Family) else resolve_family(f)
+        fields = _family_fields(family)
+        if named.setdefault(family.name, fields["family_spec"]) != fields["family_spec"]:
+            raise OptionError(f"two families of the sweep are named {family.name!r} with "
+                              "different parameters; give each its own name")
+        if (fields, "paper", seeds) not in sources:
+            sources.append((fields, "paper", seeds))
+    sc_seeds = seeds if scenario_seeds is None else list(scenario_seeds)
+    paths = [s for s in scenarios if not isinstance(s, ScenarioFile)]
+    files = {Path(s.path).resolve(): s for s in scenarios if isinstance(s, ScenarioFile)}
+    for p in paths:
+        files.setdefault(Path(p).resolve(), ScenarioFile.load(p))
+    for sf in files.values():
+        sources.append(({"family": None, "path": sf.path, "scenario_doc": sf.document,
+                         "scenario_hash": sf.digest}, sf.formulation, sc_seeds))
+    return [task for fields, own, ss in sources
+            for task in _product(fields, own, ss, solvers, formulations, policies, opts, bound)]
+
+
+def _product(fields: dict[str, Any], own_formulation: str, seeds: list[int],
+             solvers: Sequence[str], formulations: Sequence[str], policies: Sequence[str],
+             opts: tuple[tuple[str, str], ...], bound: str | None) -> list[Task]:
+    from crh_opt.formulations import get_formulation
+    from crh_opt.solving import check_supported
+
+    tasks = []
+    for sv in solvers:
+        for name in formulations:
+            fo = name or own_formulation
+            # "" stands for the formulation's own default solver, resolved here so that
+            # keys and rows name the solver that ran.
+            solver = sv or get_formulation(fo).default_solver
+            for po in policies:
+                if po == "crh":
+                    check_supported(solver, get_formulation(fo))
+                tasks += [Task(seed=s, solver=solver, formulation=fo, policy=po,
+                               solver_options=opts, bound=bound, **fields) for s in seeds]
     return tasks
 
 
@@ -175,15 +362,30 @@ def run_task(task: Task) -> dict[str, Any]:
     Returns
     -------
     dict
-        The row: task fields, mission figures, metrics, bound figures and ratios.
+        The row: task fields, the family's resolved parameters (``family_params``) or the
+        scenario file (``scenario_path``, ``scenario_hash``), mission figures, metrics, bound
+        figures and ratios.
     """
     from crh_opt.api import simulate
-    from crh_opt.families import get_family
+    from crh_opt.families import family_from_spec, family_params, get_family
     from crh_opt.metrics import mission_metrics
-    from crh_opt.scenario import load_scenario
+    from crh_opt.scenario import load_scenario, parse
 
-    sc = get_family(task.family).generate(task.seed) if task.family else load_scenario(
-        task.path or "")
+    source: dict[str, Any]
+    if task.family is not None:
+        family = (family_from_spec(task.family_spec) if task.family_spec is not None
+                  else get_family(task.family))
+        sc = family.generate(task.seed)
+        source = {"family_params": family_params(family)}
+        if task.family_hash is not None:
+            source["family_hash"] = task.family_hash
+    else:
+        path = task.path or ""
+        sc = (parse(json.loads(task.scenario_doc), source=path, default_name=Path(path).stem)
+              if task.scenario_doc is not None else load_scenario(path))
+        source = {"scenario_path": path}
+        if task.scenario_hash is not None:
+            source["scenario_hash"] = task.scenario_hash
     started = time.perf_counter()
     result = simulate(sc, policy=task.policy, solver=task.solver,
                       solver_options=dict(task.solver_options),
@@ -197,11 +399,49 @@ def run_task(task: Task) -> dict[str, Any]:
         "end_time": result.end_time, "end_reason": result.end_reason,
         "problems_solved": result.problems_solved, "fallbacks": result.fallbacks,
         "solve_time_s": result.solve_time_s,
-        "wall_time_s": wall, **mission_metrics(result),
+        "wall_time_s": wall, **mission_metrics(result), **source,
     }
     if task.bound:
         row.update(_bound_row(sc, task.bound, result.total_reward, result.completion_time))
     return row
+
+
+def changed_sources(tasks: Sequence[Task], rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Scenario files and unregistered families whose rows in a sweep file are stale.
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+        The sweep about to run.
+    rows : sequence of dict
+        The rows already in its file (`read_rows`).
+
+    Returns
+    -------
+    list of str
+        One note per scenario file (or family) that has rows under another hash than its
+        current one: its missions run again, since the file changed.
+    """
+    old: dict[tuple[str, str], set[str]] = {}
+    for r in rows:
+        if r.get("scenario_hash") is not None:
+            old.setdefault(("scenario", str(r.get("scenario_path"))), set()).add(
+                str(r["scenario_hash"]))
+        if r.get("family_hash") is not None:
+            old.setdefault(("family", str(r.get("family"))), set()).add(str(r["family_hash"]))
+    current: dict[tuple[str, str], str] = {}
+    for t in tasks:
+        if t.family is None and t.scenario_hash is not None:
+            current[("scenario", str(t.path))] = t.scenario_hash
+        elif t.family is not None and t.family_hash is not None:
+            current[("family", t.family)] = t.family_hash
+    notes = []
+    for (kind, name), digest in current.items():
+        before = old.get((kind, name), set())
+        if before and digest not in before:
+            notes.append(f"{kind} {name} changed since its rows were written "
+                         f"({', '.join(sorted(before))} -> {digest}): its missions run again")
+    return notes
 
 
 def _bound_row(sc: Any, method: str, reward: float, completion: float | None) -> dict[str, Any]:

@@ -1,4 +1,9 @@
-"""Summaries of sweep rows: per (family, solver, formulation, policy) group, Markdown/JSON/plots.
+"""Summaries of sweep rows: per (family or scenario file, solver, formulation, policy) group.
+
+Rows of a family are grouped by family, rows of a scenario file by the file (its path as given
+to the sweep); a family or file whose parameters or content changed between runs of a sweep
+(another ``family_hash`` or ``scenario_hash``) is another group, labelled with its hash, so that
+old and new missions are never averaged together. Output: Markdown, JSON and a plot.
 
 Every number in a summary is computed from the JSONL rows passed in (tests check that), so a
 report can always be regenerated from its sweep file with ``crh-opt sweep-report``.
@@ -15,7 +20,9 @@ from typing import Any
 
 from crh_opt.fileio import atomic_write, atomic_write_text
 
-GROUP_KEYS = ("family", "solver", "formulation", "policy")
+GROUP_KEYS = ("family", "family_hash", "scenario_path", "scenario_hash", "solver", "formulation",
+              "policy")
+"""Row fields that make a group (absent fields count as None)."""
 
 
 def _finite(values: Sequence[Any]) -> list[float]:
@@ -49,17 +56,13 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         One summary per group, sorted by group key: missions, reward, reward/bound and
         completion-time ratio statistics, stationarity share, oscillation and time figures.
     """
-    groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
-    for row in rows:
-        groups.setdefault(tuple(str(row.get(k)) for k in GROUP_KEYS), []).append(row)
     out = []
-    for key in sorted(groups):
-        rs = groups[key]
+    for rs in _groups(rows):
         problems = sum(int(r["problems_solved"]) for r in rs)
         solve = math.fsum(float(r["solve_time_s"]) for r in rs)
         ratio = _stats([r.get("reward_ratio") for r in rs])
         out.append({
-            **dict(zip(GROUP_KEYS, key, strict=True)),
+            **{k: rs[0].get(k) for k in GROUP_KEYS},
             "missions": len(rs),
             "reward": _stats([r["reward"] for r in rs]),
             "reward_ratio": ratio,
@@ -74,6 +77,36 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             "solve_time_per_problem_s": solve / problems if problems else None,
             "mission_wall_s": _stats([r["wall_time_s"] for r in rs]),
         })
+    return out
+
+
+def _groups(rows: Sequence[dict[str, Any]]) -> list[list[dict[str, Any]]]:
+    """Rows grouped by `GROUP_KEYS`, groups sorted by their key (as text)."""
+    groups: dict[tuple[str, ...], list[dict[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault(tuple(str(row.get(k)) for k in GROUP_KEYS), []).append(row)
+    return [groups[key] for key in sorted(groups)]
+
+
+def _labels(summary: Sequence[dict[str, Any]]) -> list[str]:
+    """What each group was run on: the family or the scenario file, and its hash if needed.
+
+    The hash is shown only where one family name or one path has groups of different hashes
+    (a family file or scenario file changed between runs of the sweep).
+    """
+    def base(g: dict[str, Any]) -> tuple[str, str | None]:
+        if g.get("family") is not None or g.get("scenario_path") is None:
+            return str(g.get("family")), g.get("family_hash")
+        return str(g["scenario_path"]), g.get("scenario_hash")
+
+    hashes: dict[str, set[Any]] = {}
+    for g in summary:
+        name, digest = base(g)
+        hashes.setdefault(name, set()).add(digest)
+    out = []
+    for g in summary:
+        name, digest = base(g)
+        out.append(f"{name} @{str(digest)[:8]}" if len(hashes[name]) > 1 else name)
     return out
 
 
@@ -105,15 +138,18 @@ def markdown(summary: Sequence[dict[str, Any]], title: str, command: str,
     str
         Markdown text.
     """
+    files = [g.get("family") is None and g.get("scenario_path") is not None for g in summary]
+    first = ("scenario" if files and all(files) else "family / scenario" if any(files)
+             else "family")
     lines = [f"# {title}", "", f"Command: `{command}`", "",
-             "| family | solver | formulation | policy | missions | reward/bound mean | worst | "
+             f"| {first} | solver | formulation | policy | missions | reward/bound mean | worst | "
              "std | < 0.85 | time ratio mean | max | all visited | reversals | dist/reward | "
              "solve ms/P_k |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for g in summary:
+    for g, label in zip(summary, _labels(summary), strict=True):
         per = g["solve_time_per_problem_s"]
         lines.append(
-            f"| {g['family']} | {g['solver']} | {g['formulation']} | {g['policy']} | "
+            f"| {label} | {g['solver']} | {g['formulation']} | {g['policy']} | "
             f"{g['missions']} | {_fmt(g['reward_ratio']['mean'])} | "
             f"{_fmt(g['reward_ratio']['min'])} | {_fmt(g['reward_ratio']['std'])} | "
             f"{g['reward_ratio_below_0_85']} | {_fmt(g['time_ratio_to_best']['mean'])} | "
@@ -170,12 +206,11 @@ def _plot(rows: Sequence[dict[str, Any]], summary: Sequence[dict[str, Any]], pat
     FigureCanvasAgg(fig)
     ax1, ax2 = fig.subplots(1, 2)
     labels, data = [], []
-    for g in summary:
-        members = [r for r in rows if r.get("reward_ratio") is not None
-                   and all(str(r.get(k)) == g[k] for k in GROUP_KEYS)]
+    for g, group, source in zip(summary, _groups(rows), _labels(summary), strict=True):
+        members = [r for r in group if r.get("reward_ratio") is not None]
         if not members:
             continue
-        label = f"{g['formulation']} {g['policy']} {g['family']}"
+        label = f"{g['formulation']} {g['policy']} {source}"
         labels.append(label)
         data.append([r["reward_ratio"] for r in members])
         ax2.scatter([r["bound"] for r in members], [r["reward"] for r in members], s=8,

@@ -1,4 +1,4 @@
-"""Run a resumable sweep (families x solvers x formulations x policies x seeds) into JSONL."""
+"""Run a resumable sweep (families or scenario files x solvers, formulations, policies, seeds)."""
 
 from __future__ import annotations
 
@@ -10,9 +10,16 @@ from collections.abc import Collection
 from crh_opt.errors import OptionError
 from crh_opt.plugins import BOUNDS, SOLVERS, policy_names, unknown
 
+FAMILY_SEEDS = "0:10"
+SCENARIO_SEEDS = "0"
+
 
 def parse_seeds(text: str) -> list[int]:
     """Parse ``A:B`` (A to B-1) or ``a,b,c`` into seeds.
+
+    Every seed is validated as ``--seed`` is (`crh_opt.commands.common.seed_value`: an
+    integer >= 0, what ``numpy.random.default_rng`` accepts); ``A:B`` needs A < B, and a seed
+    listed twice counts once.
 
     Parameters
     ----------
@@ -22,19 +29,35 @@ def parse_seeds(text: str) -> list[int]:
     Returns
     -------
     list of int
-        The seeds.
+        The seeds, in the order given.
+
+    Raises
+    ------
+    OptionError
+        One line naming the value and the problem.
     """
+    from crh_opt.commands.common import seed_value
+
     try:
         if ":" in text:
-            lo, hi = text.split(":", 1)
-            seeds = list(range(int(lo), int(hi)))
+            lo, hi = (seed_value(part) for part in text.split(":", 1))
+            if hi <= lo:
+                raise OptionError(f"--seeds {text!r}: A:B runs seeds A to B-1, so B must be "
+                                  "greater than A")
+            seeds = list(range(lo, hi))
         else:
-            seeds = [int(s) for s in text.split(",") if s.strip()]
-    except ValueError:
-        raise OptionError(f"--seeds {text!r}: expected A:B or a,b,c") from None
+            seeds = [seed_value(s) for s in text.split(",") if s.strip()]
+    except argparse.ArgumentTypeError as exc:
+        raise OptionError(f"--seeds {text!r}: {exc} (seeds are A:B or a,b,c)") from None
     if not seeds:
-        raise OptionError(f"--seeds {text!r}: no seeds")
-    return seeds
+        raise OptionError(f"--seeds {text!r}: no seeds (seeds are A:B or a,b,c)")
+    return list(dict.fromkeys(seeds))
+
+
+def _family_values(values: list[str]) -> list[str]:
+    # As for formulations: ';' separates families whose overrides use ',' (m4n16:targets=20,...).
+    return list(dict.fromkeys(n.strip() for v in values
+                              for n in (v.split(";") if ":" in v else v.split(",")) if n.strip()))
 
 
 def _names(values: list[str], registry: Collection[str], what: str) -> list[str]:
@@ -63,9 +86,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser : argparse.ArgumentParser
         The subcommand's parser.
     """
-    parser.add_argument("--family", action="append", required=True,
-                        help="scenario family (repeatable or comma-separated; crh_opt.families)")
-    parser.add_argument("--seeds", default="0:10", help="A:B or a,b,c (default 0:10)")
+    parser.add_argument("--family", action="append", default=[],
+                        metavar="NAME|NAME:KEY=VALUE,...|FILE.toml",
+                        help="scenario family, repeatable or comma-separated (';' between "
+                        "families with overrides): a registered one (crh_opt.families), one with "
+                        "parameters overridden (m4n16:targets=20,mission_time=300) or a TOML file "
+                        "of Family parameters")
+    parser.add_argument("--scenarios", action="extend", nargs="+", default=[], metavar="FILE",
+                        help="scenario files (.json or .toml) to sweep, with or instead of "
+                        "--family; a quoted glob ('missions/*.json') is expanded here")
+    parser.add_argument("--seeds", default=None,
+                        help=f"A:B (A to B-1) or a,b,c, integers >= 0 (default {FAMILY_SEEDS} for "
+                        f"families, {SCENARIO_SEEDS} for scenario files, where a seed only seeds "
+                        "the solver's or policy's random generator)")
     parser.add_argument("--solver", action="append", default=[],
                         help="solver(s); default: each formulation's own (grid; rollout for team)")
     parser.add_argument("--solver-opt", action="append", default=[], metavar="KEY=VALUE")
@@ -96,11 +129,18 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status.
     """
-    from crh_opt.families import FAMILIES, FAMILY_ALIASES
+    from crh_opt.families import resolve_family
     from crh_opt.fileio import check_writable
     from crh_opt.options import parse_pairs
     from crh_opt.solving import solver_description
-    from crh_opt.sweep import expand, read_rows, run_sweep
+    from crh_opt.sweep import (
+        ScenarioFile,
+        changed_sources,
+        expand,
+        read_rows,
+        run_sweep,
+        scenario_paths,
+    )
     from crh_opt.sweep_report import write_report
 
     check_writable(args.out, "--out")
@@ -108,22 +148,33 @@ def run(args: argparse.Namespace) -> int:
         check_writable(args.report + ".md", "--report")
     if args.workers < 0:
         raise OptionError("--workers must be >= 0")
+    if not args.family and not args.scenarios:
+        raise OptionError("sweep: give --family and/or --scenarios (what missions to run)")
+    seeds = parse_seeds(args.seeds) if args.seeds is not None else None
+    # Every family and scenario file is validated here, before any work.
+    families = [resolve_family(f) for f in _family_values(args.family)]
+    scenarios = [ScenarioFile.load(p) for p in scenario_paths(args.scenarios)]
     solvers = _names(args.solver, SOLVERS, "solver") or [""]
     options = parse_pairs(args.solver_opt)
     for s in solvers:
         if s:
             solver_description(s, options)  # validate options before any work
     tasks = expand(
-        families=_names(args.family, [*FAMILIES, *FAMILY_ALIASES], "family"),
-        seeds=parse_seeds(args.seeds),
+        families=families,
+        seeds=seeds or parse_seeds(FAMILY_SEEDS),
+        scenarios=scenarios,
+        scenario_seeds=seeds or parse_seeds(SCENARIO_SEEDS),
         solvers=solvers,
-        formulations=_formulations(args.formulation or ["paper"]),
+        # "": each scenario file's own controller.formulation (paper for families).
+        formulations=_formulations(args.formulation) or [""],
         policies=_names(args.policy or ["crh"], policy_names(), "policy"),
         solver_options=options,
         bound=args.bound,
     )
     if args.bound:
         BOUNDS.lookup(args.bound)
+    for note in changed_sources(tasks, read_rows(args.out)):
+        print(f"sweep: {note}")
     stats = run_sweep(tasks, args.out, workers=args.workers, scheduler=args.scheduler,
                       progress=not args.no_progress)
     line = (f"sweep: {stats.total} tasks, {stats.skipped} already in {args.out}, ran {stats.ran} "
