@@ -11,14 +11,20 @@ import numpy as np
 
 
 def first_entry_times(
-    start: np.ndarray, velocity: np.ndarray, centers: np.ndarray, radii: np.ndarray
+    start: np.ndarray,
+    velocity: np.ndarray,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    center_velocity: np.ndarray | None = None,
 ) -> np.ndarray:
     """Earliest s >= 0 at which ``start + velocity * s`` is within ``radius`` of each center.
 
     Solves ``|p0 + v s - c|^2 = r^2`` in closed form, taking the smaller root, in the
     cancellation-free form ``s = 2 c0 / (-b + sqrt(b^2 - 4 a c0))``. A point already inside or on
     a disk gets 0; a line that only touches a disk (discriminant 0) enters it at the touching
-    instant; a line that misses it, or moves away from it, gets ``inf``.
+    instant; a line that misses it, or moves away from it, gets ``inf``. A moving disk (centre
+    ``c + w s``) is the same quadratic in the frame of relative motion, ``v - w``: exact for
+    linear motion of both, so callers split time where either changes course.
 
     Parameters
     ----------
@@ -30,6 +36,8 @@ def first_entry_times(
         Disk centers, shape (N, 2).
     radii : numpy.ndarray
         Disk radii, shape (N,).
+    center_velocity : numpy.ndarray, optional
+        Velocities of the disk centres, shape (N, 2) (default: still).
 
     Returns
     -------
@@ -38,6 +46,8 @@ def first_entry_times(
     """
     rel = np.asarray(start, dtype=float)[:, None, :] - np.asarray(centers, dtype=float)[None]
     v = np.asarray(velocity, dtype=float)[:, None, :]
+    if center_velocity is not None:
+        v = v - np.asarray(center_velocity, dtype=float)[None, :, :]
     a = np.einsum("mnk,mnk->mn", v, v) * np.ones(rel.shape[:2])
     b = 2.0 * np.einsum("mnk,mnk->mn", rel, v)
     c0 = np.einsum("mnk,mnk->mn", rel, rel) - np.asarray(radii, dtype=float)[None, :] ** 2

@@ -15,6 +15,12 @@ For projected positions ``w`` at time ``T = t_k + H_k`` and each target j:
 - ``J_j = R_j(tau_j) * p_{a,b,j}(helper distance)``, (9); ``J = sum_j J_j``, (7).
 
 With a single vehicle alive the helper is missing and ``p = p_min`` of the target.
+
+Targets that need b_j > 2 vehicles (``TargetArrays.team_size``) generalise the proximity set
+to Z_j^b: the lead and the b_j - 1 helpers next in travel time; p is that of the farthest
+helper at the capture (its distance ``d_h - V_h (d_a - c_j) / V_a`` is the largest; the first
+of equals in travel order) with the lead's and that helper's capture parameters, and with
+fewer than b_j vehicles ``p = p_min`` of the target. With b_j = 2 this is (8) exactly.
 """
 
 from __future__ import annotations
@@ -67,7 +73,9 @@ class TargetArrays:
     """Per-target data for batch evaluation of J: every array has leading axis N.
 
     ``d_star``, ``p_max``, ``p_min``, ``decay`` have shape (N, M, M) over the vehicles being
-    evaluated, in their order; ``single_p_min`` (N,) applies when only one vehicle is alive.
+    evaluated, in their order; ``single_p_min`` (N,) applies when only one vehicle is alive (or
+    fewer than a target's team size). ``team_size`` (N,) int, when given, is b_j per target;
+    None means 2 for every target (and the pair code path of (8)).
     """
 
     positions: np.ndarray
@@ -84,6 +92,7 @@ class TargetArrays:
     single_p_min: np.ndarray
     continuation: Continuation | None = None
     wait: bool = False
+    team_size: np.ndarray | None = None
 
     @property
     def count(self) -> int:
@@ -215,6 +224,8 @@ def _terms(
     lead_travel = np.maximum(d_lead - targets.capture_offset, 0.0) / speeds[lead]
     tau = time + lead_travel
     r = reward(tau, targets.r_max, targets.deadline, targets.alpha, targets.beta)
+    if targets.team_size is not None and m >= 2:
+        helper, d_help = _farthest_helper(order, dist, speeds, lead_travel, targets.team_size)
     if m >= 2:
         helper_dist = np.maximum(d_help - speeds[helper] * lead_travel, 0.0)
         j = np.arange(targets.count)
@@ -228,10 +239,34 @@ def _terms(
         if targets.wait:
             tau, helper_dist, p, r = _waited(targets, time, lead_travel, d_help,
                                              speeds[helper], lead, helper, tau, helper_dist, p, r)
+        if targets.team_size is not None:
+            short = targets.team_size > m  # fewer vehicles than the target needs
+            p = np.where(short, targets.single_p_min, p)
     else:
         helper_dist = np.full_like(tau, np.inf)
         p = np.broadcast_to(targets.single_p_min, tau.shape)
     return lead, helper, tau, helper_dist, p, r
+
+
+def _farthest_helper(
+    order: np.ndarray,
+    dist: np.ndarray,
+    speeds: np.ndarray,
+    lead_travel: np.ndarray,
+    team_size: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per (configuration, target), the helper of Z_j^b farthest at the capture, and its d."""
+    m = order.shape[-2]
+    width = int(min(max(int(team_size.max()), 2), m)) - 1
+    cand = order[..., 1 : 1 + width, :]  # (..., width, N): helpers in travel order
+    d_c = np.take_along_axis(dist, cand, axis=-2)
+    gap = d_c - speeds[cand] * lead_travel[..., None, :]
+    # Only the first b_j - 1 helpers of each target count.
+    rank = np.arange(width)[:, None]
+    gap = np.where(rank < (team_size - 1)[None, :], gap, -np.inf)
+    k = np.argmax(gap, axis=-2)[..., None, :]  # first of equals: the nearest in travel order
+    return (np.take_along_axis(cand, k, axis=-2)[..., 0, :],
+            np.take_along_axis(d_c, k, axis=-2)[..., 0, :])
 
 
 def _waited(

@@ -225,6 +225,7 @@ def target_arrays(
     target_index: np.ndarray,
     vehicle_index: np.ndarray,
     capture_timing: str = "center",
+    positions: np.ndarray | None = None,
 ) -> TargetArrays:
     """Gather the data of some targets, with capture parameters for some vehicles.
 
@@ -238,19 +239,24 @@ def target_arrays(
         Indices of the vehicles being evaluated (order of the capture-parameter axes).
     capture_timing : {"center", "boundary"}
         Where J times the capture (see `Formulation`).
+    positions : numpy.ndarray, optional
+        Where to pose the targets, (len(target_index), 2) (moving targets: observed or
+        predicted); default the scenario's fixed positions.
 
     Returns
     -------
     TargetArrays
-        Arrays for `evaluate_positions`.
+        Arrays for `evaluate_positions`; ``team_size`` is set only when some target of the
+        scenario needs more than two vehicles.
     """
     tj = np.asarray(target_index, dtype=int)
     vi = np.asarray(vehicle_index, dtype=int)
     table = scenario.capture_table
     size = scenario.target_array("size")[tj]
     sub = np.ix_(tj, vi, vi)
+    b = scenario.team_sizes
     return TargetArrays(
-        positions=scenario.target_positions[tj],
+        positions=scenario.target_positions[tj] if positions is None else positions,
         r_max=scenario.target_array("reward")[tj],
         deadline=scenario.target_array("deadline")[tj],
         alpha=scenario.target_array("alpha")[tj],
@@ -262,7 +268,49 @@ def target_arrays(
         p_min=table.p_min[sub],
         decay=table.decay[sub],
         single_p_min=table.single_p_min[tj],
+        team_size=np.array(b[tj]) if (b != 2).any() else None,
     )
+
+
+def target_positions(scenario: Scenario, state: MissionState, target_index: np.ndarray,
+                     positions: np.ndarray, speeds: np.ndarray) -> np.ndarray:
+    """Where P_k poses the targets: fixed, observed now, or predicted at interception.
+
+    Under ``controller.target_motion = "observed"`` a moving target is posed where it is at
+    t_k; under ``"known"`` at its position when the nearest vehicle (by travel time) could
+    reach it: the fixed point of ``t = t_k + min_i |p_i - y_j(t)| / V_i``, taken after 4
+    iterations from ``y_j(t_k)`` (it converges when targets are slower than vehicles).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission.
+    state : MissionState
+        The state at t_k.
+    target_index : numpy.ndarray
+        The active targets.
+    positions, speeds : numpy.ndarray
+        The decision vehicles' positions and speeds.
+
+    Returns
+    -------
+    numpy.ndarray
+        (len(target_index), 2) positions.
+    """
+    tj = np.asarray(target_index, dtype=int)
+    if not scenario.moving:
+        return scenario.target_positions[tj]
+    now = (scenario.target_positions_at(state.time) if state.target_positions is None
+           else state.target_positions)[tj]
+    if scenario.controller.target_motion != "known":
+        return np.array(now)
+    y = np.array(now)
+    for _ in range(4):
+        gap = np.hypot(*(y[None, :, :] - positions[:, None, :]).transpose(2, 0, 1))
+        t_hit = state.time + (gap / speeds[:, None]).min(axis=0)
+        y = np.array([scenario.target_positions_at(float(t))[j] for t, j in zip(t_hit, tj,
+                                                                             strict=True)])
+    return y
 
 
 def planning_horizon(
@@ -321,7 +369,8 @@ def build_problem(
         return None
     positions = np.array(state.positions[vi], dtype=float)
     speeds = np.array(scenario.speeds[vi], dtype=float)
-    targets = target_arrays(scenario, tj, vi, formulation.capture_timing)
+    targets = target_arrays(scenario, tj, vi, formulation.capture_timing,
+                            positions=target_positions(scenario, state, tj, positions, speeds))
     if formulation.strategy == "wait":
         targets = dataclasses.replace(targets, wait=True)
     if formulation.team:
@@ -334,7 +383,8 @@ def build_problem(
             team_size=formulation.team_size, step=formulation.team_step,
             passes=formulation.team_passes, tolerance=formulation.team_tolerance,
             restarts=formulation.team_restarts, cold_restarts=formulation.team_cold_restarts,
-            ruin=formulation.team_ruin, previous=previous.team if previous is not None else None)
+            ruin=formulation.team_ruin, previous=previous.team if previous is not None else None,
+            need=scenario.team_sizes[tj])
         return PkProblem(
             time=float(state.time), horizon=team.step, action_horizon=team.step,
             positions=positions, speeds=speeds, headings=np.array(state.headings[vi], dtype=float),

@@ -25,7 +25,9 @@ class Capture:
     """One visit: target ``target`` captured at ``time`` by ``lead`` with ``helper`` near.
 
     ``reward`` is the expected reward R_j(t_c) * p; ``success`` is the drawn outcome (None
-    unless the mission was run with sampling).
+    unless the mission was run with sampling). For a target that needs b > 2 vehicles,
+    ``team`` lists all b (lead first) and ``helper``/``distance`` are the farthest helper's,
+    the one p is computed from.
     """
 
     target: str
@@ -37,9 +39,14 @@ class Capture:
     target_reward: float
     reward: float
     success: bool | None = None
+    team: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """Return the capture as the JSON object of ``crh-result/1``."""
+        """Return the capture as the JSON object of ``crh-result/1``.
+
+        ``team`` (lead first, then the helpers by travel time) is set and written only for a
+        target that needs more than two vehicles; a pair is (lead, helper).
+        """
         out: dict[str, Any] = {
             "target": self.target,
             "time": self.time,
@@ -52,6 +59,8 @@ class Capture:
         }
         if self.success is not None:
             out["success"] = self.success
+        if len(self.team) > 2:
+            out["team"] = list(self.team)
         return out
 
 
@@ -128,6 +137,14 @@ class MissionResult:
         Every control step.
     failures : dict
         Vehicle id -> time it left the mission.
+    policy : str
+        The policy's name (``crh`` for the CRH controller).
+    joins : dict
+        Vehicle id -> time it joined, for vehicles that joined under way.
+    vanished : dict
+        Target id -> time it disappeared unvisited.
+    target_tracks : tuple
+        Per trajectory time, per target, ``[x, y]`` (only when some target moves; else empty).
     """
 
     scenario: str
@@ -145,6 +162,9 @@ class MissionResult:
     steps: tuple[StepRecord, ...]
     failures: dict[str, float] = field(default_factory=dict)
     policy: str = "crh"
+    joins: dict[str, float] = field(default_factory=dict)
+    vanished: dict[str, float] = field(default_factory=dict)
+    target_tracks: tuple[tuple[tuple[float, float], ...], ...] = ()
 
     def __post_init__(self) -> None:
         # Self-check, kept under ``python -O``: from the simulator a broken result is a bug; from
@@ -161,6 +181,10 @@ class MissionResult:
              "trajectory times and positions differ in length"),
             (all(len(row) == len(self.vehicles) for row in self.positions),
              "a trajectory row does not have one entry per vehicle"),
+            (not self.target_tracks or len(self.target_tracks) == len(self.times),
+             "target tracks and trajectory times differ in length"),
+            (not {c.target for c in self.captures} & set(self.vanished),
+             "a target is both captured and vanished"),
         ]
         for ok, message in checks:
             if not ok:
@@ -250,6 +274,14 @@ class MissionResult:
             },
             "steps": [s.to_dict() for s in self.steps],
         }
+        # Written only when used, so results of scenarios without these features are
+        # byte-identical to those of earlier versions.
+        if self.joins:
+            doc["joins"] = dict(self.joins)
+        if self.vanished:
+            doc["vanished"] = dict(self.vanished)
+        if self.target_tracks:
+            doc["trajectory"]["targets"] = [[list(q) for q in row] for row in self.target_tracks]
         return strip_timing(doc) if not timing else doc
 
     def to_json(self, timing: bool = True, indent: int | None = 1) -> str:
@@ -346,7 +378,8 @@ def result_from_dict(doc: dict[str, Any], source: str = "result") -> MissionResu
             Capture(target=c["target"], time=float(c["time"]), lead=c["lead"],
                     helper=c["helper"], distance=c["distance"],
                     probability=float(c["probability"]), target_reward=float(c["target_reward"]),
-                    reward=float(c["reward"]), success=c.get("success"))
+                    reward=float(c["reward"]), success=c.get("success"),
+                    team=tuple(c.get("team", ())))
             for c in doc["captures"]
         )
         steps = tuple(
@@ -378,6 +411,10 @@ def result_from_dict(doc: dict[str, Any], source: str = "result") -> MissionResu
             steps=steps,
             failures={k: float(v) for k, v in doc["failures"].items()},
             policy=doc["policy"],
+            joins={k: float(v) for k, v in doc.get("joins", {}).items()},
+            vanished={k: float(v) for k, v in doc.get("vanished", {}).items()},
+            target_tracks=tuple(tuple((float(q[0]), float(q[1])) for q in row)
+                                for row in trajectory.get("targets", ())),
         )
     except KeyError as exc:
         raise ResultError(f"{source}: missing field {exc.args[0]!r}") from None

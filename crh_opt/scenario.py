@@ -42,7 +42,8 @@ class Vehicle:
     """A vehicle: constant speed ``speed`` along its heading, dynamics (1).
 
     ``heading`` (radians, default 0) is the initial heading: what the vehicle flies while no
-    target is present, and the reference of a direction-change cost.
+    target is present, and the reference of a direction-change cost. The vehicle is in the
+    mission on [``appears_at``, ``fails_at``): it joins at ``position`` at ``appears_at``.
     """
 
     id: str
@@ -50,6 +51,7 @@ class Vehicle:
     speed: float
     fails_at: float | None = None
     heading: float = 0.0
+    appears_at: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -87,8 +89,39 @@ class PairCapture:
 
 
 @dataclass(frozen=True)
+class Motion:
+    """A target's motion: piecewise-linear segments from its appearance on.
+
+    ``velocity`` is a constant velocity from ``position`` at ``appears_at``; ``path`` lists
+    (time, point) waypoints after ``appears_at``, times increasing: the target moves in straight
+    lines from ``position`` at ``appears_at`` through each waypoint at its time, and stays at the
+    last one. Exactly one of the two is set.
+    """
+
+    velocity: tuple[float, float] | None = None
+    path: tuple[tuple[float, tuple[float, float]], ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``motion`` object of the file schema.
+
+        Returns
+        -------
+        dict
+            ``{"velocity": [vx, vy]}`` or ``{"path": [{"time": t, "position": [x, y]}, ...]}``.
+        """
+        if self.velocity is not None:
+            return {"velocity": list(self.velocity)}
+        return {"path": [{"time": t, "position": list(q)} for t, q in self.path]}
+
+
+@dataclass(frozen=True)
 class Target:
-    """A target: reward (2) with ``reward``=R_max, ``deadline``=D, ``alpha``, ``beta``."""
+    """A target: reward (2) with ``reward``=R_max, ``deadline``=D, ``alpha``, ``beta``.
+
+    It is present on [``appears_at``, ``disappears_at``) unless visited first; ``team_size``
+    (b, default the scenario's) vehicles are needed for a capture; ``motion`` (default none)
+    moves it.
+    """
 
     id: str
     position: tuple[float, float]
@@ -99,14 +132,23 @@ class Target:
     size: float
     appears_at: float = 0.0
     capture: CaptureOverride = field(default_factory=CaptureOverride)
+    disappears_at: float | None = None
+    team_size: int | None = None
+    motion: Motion | None = None
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Controller settings carried by the scenario (``controller`` object)."""
+    """Controller settings carried by the scenario (``controller`` object).
+
+    ``target_motion`` is what the controller knows of moving targets: ``"observed"`` (it plans
+    on each target's current position, and replans when a target changes course) or
+    ``"known"`` (it plans on the position predicted at the estimated interception).
+    """
 
     commit_range: float = 0.3
     formulation: str = "paper"
+    target_motion: str = "observed"
 
 
 @dataclass(frozen=True)
@@ -138,6 +180,7 @@ class Scenario:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     description: str = ""
     source: str = ""
+    team_size: int = 2
 
     # -- arrays for batch evaluation (read-only, computed once) --------------------------------
     @cached_property
@@ -170,9 +213,142 @@ class Scenario:
         )
 
     @cached_property
+    def join_times(self) -> np.ndarray:
+        """When each vehicle joins the mission (0 for those present from the start), (M,)."""
+        return _frozen(np.array([v.appears_at for v in self.vehicles], dtype=float))
+
+    @cached_property
     def target_positions(self) -> np.ndarray:
-        """Target positions, shape (N, 2)."""
+        """Target positions as given (where each appears), shape (N, 2)."""
         return _frozen(np.array([t.position for t in self.targets], dtype=float).reshape(-1, 2))
+
+    @cached_property
+    def vanish_times(self) -> np.ndarray:
+        """When each target disappears unvisited (``inf`` if never), shape (N,)."""
+        return _frozen(np.array([math.inf if t.disappears_at is None else t.disappears_at
+                                 for t in self.targets], dtype=float))
+
+    @cached_property
+    def team_sizes(self) -> np.ndarray:
+        """Vehicles each capture needs, b_j >= 2 (the target's, else the scenario's), (N,)."""
+        return _frozen(np.array([self.team_size if t.team_size is None else t.team_size
+                                 for t in self.targets], dtype=np.int64))
+
+    @cached_property
+    def moving(self) -> bool:
+        """Whether any target moves."""
+        return any(t.motion is not None for t in self.targets)
+
+    @cached_property
+    def _segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # Per target, the start times, start points and velocities of its linear segments
+        # (a static target has one segment of velocity 0); ragged, padded with +inf starts.
+        starts: list[list[float]] = []
+        points: list[list[tuple[float, float]]] = []
+        vels: list[list[tuple[float, float]]] = []
+        for t in self.targets:
+            t0, q0 = t.appears_at, t.position
+            if t.motion is None:
+                starts.append([-math.inf])
+                points.append([q0])
+                vels.append([(0.0, 0.0)])
+            elif t.motion.velocity is not None:
+                starts.append([-math.inf])
+                v = t.motion.velocity
+                # Anchored at the appearance: position(t) = q0 + v (t - t0), also before it.
+                points.append([(q0[0] - v[0] * t0, q0[1] - v[1] * t0)])
+                vels.append([v])
+            else:
+                st, pt, ve = [-math.inf], [q0], [(0.0, 0.0)]
+                prev_t, prev_q = t0, q0
+                for tw, qw in t.motion.path:
+                    dt = tw - prev_t
+                    v = ((qw[0] - prev_q[0]) / dt, (qw[1] - prev_q[1]) / dt)
+                    st.append(prev_t)
+                    pt.append(prev_q)
+                    ve.append(v)
+                    prev_t, prev_q = tw, qw
+                st.append(prev_t)
+                pt.append(prev_q)
+                ve.append((0.0, 0.0))
+                starts.append(st)
+                points.append(pt)
+                vels.append(ve)
+        width = max((len(x) for x in starts), default=1)
+        n = len(self.targets)
+        s_arr = np.full((n, width), math.inf)
+        p_arr = np.zeros((n, width, 2))
+        v_arr = np.zeros((n, width, 2))
+        for j in range(n):
+            k = len(starts[j])
+            s_arr[j, :k] = starts[j]
+            p_arr[j, :k] = points[j]
+            v_arr[j, :k] = vels[j]
+        anchor = s_arr.copy()
+        anchor[:, 0] = np.where(np.isfinite(anchor[:, 0]), anchor[:, 0], 0.0)
+        # A static target's or a constant-velocity target's one segment is anchored at time 0.
+        return (_frozen(s_arr), _frozen(p_arr), _frozen(v_arr), _frozen(anchor))
+
+    def _segment_index(self, t: float) -> np.ndarray:
+        starts = self._segments[0]
+        return np.maximum((starts <= t).sum(axis=1) - 1, 0)
+
+    def target_positions_at(self, t: float) -> np.ndarray:
+        """Every target's position at time ``t``, shape (N, 2) (moving targets: `Motion`).
+
+        Parameters
+        ----------
+        t : float
+            Mission time.
+
+        Returns
+        -------
+        numpy.ndarray
+            Positions; equal to `target_positions` for static targets.
+        """
+        if not self.moving:
+            return self.target_positions
+        _starts, points, vels, anchor = self._segments
+        k = self._segment_index(t)
+        j = np.arange(len(self.targets))
+        return points[j, k] + vels[j, k] * (t - anchor[j, k])[:, None]
+
+    def target_velocities_at(self, t: float) -> np.ndarray:
+        """Every target's velocity on its segment at ``t`` (the segment starting at t), (N, 2).
+
+        Parameters
+        ----------
+        t : float
+            Mission time.
+
+        Returns
+        -------
+        numpy.ndarray
+            Velocities (zeros for static targets).
+        """
+        if not self.moving:
+            return np.zeros((len(self.targets), 2))
+        k = self._segment_index(t)
+        return self._segments[2][np.arange(len(self.targets)), k].copy()
+
+    def next_motion_change(self, t: float) -> np.ndarray:
+        """Each target's next change of motion segment strictly after ``t`` (``inf``: none), (N,).
+
+        Parameters
+        ----------
+        t : float
+            Mission time.
+
+        Returns
+        -------
+        numpy.ndarray
+            Times.
+        """
+        if not self.moving:
+            return np.full(len(self.targets), math.inf)
+        starts = self._segments[0]
+        later = np.where(starts > t, starts, math.inf)
+        return later.min(axis=1)
 
     def target_array(self, name: str) -> np.ndarray:
         """One numeric target field as a read-only (N,) array.
@@ -225,6 +401,8 @@ class Scenario:
             }
             if v.fails_at is not None:
                 vd["fails_at"] = v.fails_at
+            if v.appears_at:
+                vd["appears_at"] = v.appears_at
             out["vehicles"].append(vd)
         out["targets"] = []
         for t in self.targets:
@@ -238,6 +416,12 @@ class Scenario:
                 "size": t.size,
                 "appears_at": t.appears_at,
             }
+            if t.disappears_at is not None:
+                td["disappears_at"] = t.disappears_at
+            if t.team_size is not None:
+                td["team_size"] = t.team_size
+            if t.motion is not None:
+                td["motion"] = t.motion.to_dict()
             cap = _override_dict(t.capture)
             if cap:
                 td["capture"] = cap
@@ -252,6 +436,10 @@ class Scenario:
             "commit_range": self.controller.commit_range,
             "formulation": self.controller.formulation,
         }
+        if self.controller.target_motion != "observed":
+            out["controller"]["target_motion"] = self.controller.target_motion
+        if self.team_size != 2:
+            out["team_size"] = self.team_size
         return out
 
 
@@ -352,7 +540,7 @@ def parse(data: Any, source: str = "", default_name: str = "scenario") -> Scenar
         top,
         "",
         required=("format", "mission_time", "vehicles", "targets"),
-        optional=("name", "description", "capture", "controller"),
+        optional=("name", "description", "capture", "controller", "team_size"),
     )
     fmt = top["format"]
     if fmt != FORMAT:
@@ -376,6 +564,7 @@ def parse(data: Any, source: str = "", default_name: str = "scenario") -> Scenar
     vehicle_ids = [v.id for v in vehicles]
     pairs = _pairs(capture_raw.get("pairs", []), "capture.pairs", vehicle_ids)
     controller = _controller(top.get("controller", {}), "controller")
+    team_size = _count(top.get("team_size", 2), "team_size", low=2)
 
     scenario = Scenario(
         name=name,
@@ -387,6 +576,7 @@ def parse(data: Any, source: str = "", default_name: str = "scenario") -> Scenar
         controller=controller,
         description=description,
         source=source,
+        team_size=team_size,
     )
     _check_probabilities(scenario)
     return scenario
@@ -417,14 +607,21 @@ def _check_probabilities(scenario: Scenario) -> None:
 
 def _vehicle(raw: Any, path: str) -> Vehicle:
     d = _mapping(raw, path)
-    _check_keys(d, path, required=("id", "position", "speed"), optional=("fails_at", "heading"))
+    _check_keys(d, path, required=("id", "position", "speed"),
+                optional=("fails_at", "heading", "appears_at"))
     fails_at = d.get("fails_at")
+    appears_at = _number(d.get("appears_at", 0.0), f"{path}.appears_at", low=0.0)
+    fails = None if fails_at is None else _number(fails_at, f"{path}.fails_at", low=0.0)
+    if fails is not None and appears_at > 0.0 and fails <= appears_at:
+        raise ScenarioError(f"{path}.fails_at",
+                            f"must be after appears_at {appears_at:g}, got {fails:g}")
     return Vehicle(
         id=_string(d["id"], f"{path}.id"),
         position=_point(d["position"], f"{path}.position"),
         speed=_number(d["speed"], f"{path}.speed", low=0.0, low_open=True),
-        fails_at=None if fails_at is None else _number(fails_at, f"{path}.fails_at", low=0.0),
+        fails_at=fails,
         heading=_number(d.get("heading", 0.0), f"{path}.heading"),
+        appears_at=appears_at,
     )
 
 
@@ -434,8 +631,17 @@ def _target(raw: Any, path: str) -> Target:
         d,
         path,
         required=("id", "position", "reward", "deadline", "alpha", "beta", "size"),
-        optional=("appears_at", "capture"),
+        optional=("appears_at", "capture", "disappears_at", "team_size", "motion"),
     )
+    appears_at = _number(d.get("appears_at", 0.0), f"{path}.appears_at", low=0.0)
+    disappears_at = None
+    if "disappears_at" in d:
+        disappears_at = _number(d["disappears_at"], f"{path}.disappears_at", low=0.0)
+        if disappears_at <= appears_at:
+            raise ScenarioError(f"{path}.disappears_at",
+                                f"must be after appears_at {appears_at:g}, got {disappears_at:g}")
+    team_size = _count(d["team_size"], f"{path}.team_size", low=2) if "team_size" in d else None
+    motion = _motion(d["motion"], f"{path}.motion", appears_at) if "motion" in d else None
     return Target(
         id=_string(d["id"], f"{path}.id"),
         position=_point(d["position"], f"{path}.position"),
@@ -444,9 +650,47 @@ def _target(raw: Any, path: str) -> Target:
         alpha=_number(d["alpha"], f"{path}.alpha", low=0.0, low_open=True, high=1.0),
         beta=_number(d["beta"], f"{path}.beta", low=0.0, low_open=True),
         size=_number(d["size"], f"{path}.size", low=0.0, low_open=True),
-        appears_at=_number(d.get("appears_at", 0.0), f"{path}.appears_at", low=0.0),
+        appears_at=appears_at,
         capture=_capture(_mapping(d.get("capture", {}), f"{path}.capture"), f"{path}.capture"),
+        disappears_at=disappears_at,
+        team_size=team_size,
+        motion=motion,
     )
+
+
+def _motion(raw: Any, path: str, appears_at: float) -> Motion:
+    d = _mapping(raw, path)
+    _check_keys(d, path, required=(), optional=("velocity", "path"))
+    if ("velocity" in d) == ("path" in d):
+        raise ScenarioError(path, "must give exactly one of velocity or path")
+    if "velocity" in d:
+        return Motion(velocity=_point(d["velocity"], f"{path}.velocity"))
+    items = _sequence(d["path"], f"{path}.path")
+    if not items:
+        raise ScenarioError(f"{path}.path", "must list at least one waypoint")
+    waypoints = []
+    prev = appears_at
+    for i, item in enumerate(items):
+        p = f"{path}.path[{i}]"
+        w = _mapping(item, p)
+        _check_keys(w, p, required=("time", "position"), optional=())
+        t = _number(w["time"], f"{p}.time", low=0.0)
+        if t <= prev:
+            what = "appears_at" if i == 0 else "the previous waypoint's time"
+            raise ScenarioError(f"{p}.time", f"must be after {what} {prev:g}, got {t:g}")
+        waypoints.append((t, _point(w["position"], f"{p}.position")))
+        prev = t
+    return Motion(path=tuple(waypoints))
+
+
+def _count(value: Any, path: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
+        raise ScenarioError(path, f"must be a whole number, got {_type_name(value)}"
+                            if not isinstance(value, (int, float)) or isinstance(value, bool)
+                            else f"must be a whole number, got {value:g}")
+    if value < low:
+        raise ScenarioError(path, f"must be >= {low}, got {int(value)}")
+    return int(value)
 
 
 def _capture(d: Mapping[str, Any], path: str, allow_pairs: bool = False) -> CaptureOverride:
@@ -506,8 +750,12 @@ def _controller(raw: Any, path: str) -> ControllerConfig:
     from crh_opt.formulations import get_formulation
 
     d = _mapping(raw, path)
-    _check_keys(d, path, required=(), optional=("commit_range", "formulation"))
+    _check_keys(d, path, required=(), optional=("commit_range", "formulation", "target_motion"))
     formulation = _string(d.get("formulation", "paper"), f"{path}.formulation")
+    motion = _string(d.get("target_motion", "observed"), f"{path}.target_motion")
+    if motion not in ("observed", "known"):
+        raise ScenarioError(f"{path}.target_motion",
+                            f"must be 'observed' or 'known', got {motion!r}")
     try:
         get_formulation(formulation)
     except OptionError as exc:
@@ -515,6 +763,7 @@ def _controller(raw: Any, path: str) -> ControllerConfig:
     return ControllerConfig(
         commit_range=_number(d.get("commit_range", 0.3), f"{path}.commit_range", low=0.0),
         formulation=formulation,
+        target_motion=motion,
     )
 
 

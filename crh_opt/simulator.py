@@ -2,28 +2,38 @@
 
 Each step the policy chooses headings at t_k; the simulator then advances straight to the first
 of: the end of the action horizon t_k + h_k, a vehicle entering an active target's disk (found by
-exact segment-disk intersection, never by sampling time), a target appearing, a vehicle failing,
-or ``mission_time``. Everything that happens at that instant is processed in this order:
+exact segment-disk intersection in the frame of relative motion, never by sampling time), a
+target appearing, changing course (the end of a segment of its motion), or disappearing, a
+vehicle failing or joining, or ``mission_time``. Everything that happens at that instant is
+processed in this order:
 
-1. failures: a vehicle is in the mission on [0, fails_at) and gone from ``fails_at`` on;
-2. appearances: targets with ``appears_at`` <= t become active;
-3. visits: every active target with an alive vehicle within s_j is captured. The lead is the
-   vehicle that entered (the one listed first if several are inside); the helper is the other
-   alive vehicle closest by travel time (listed first on ties); the expected reward is
-   R_j(t) * p(d) with d the helper's distance, or R_j(t) * p_min with fewer than two vehicles.
-   The target is removed whether or not the capture succeeds.
+1. failures: a vehicle is in the mission on [appears_at, fails_at) and gone from ``fails_at``;
+2. joins: a vehicle with ``appears_at`` <= t enters at its position;
+3. appearances: targets with ``appears_at`` <= t become active;
+4. disappearances: a target is present on [appears_at, disappears_at): from ``disappears_at``
+   on it is gone, unvisited, worth nothing;
+5. visits: every active target with an alive vehicle within s_j is captured. The lead is the
+   vehicle that entered (the one listed first if several are inside); the helpers are the
+   b_j - 1 other alive vehicles closest by travel time (listed first on ties), b_j the
+   target's team size (2 unless the scenario says otherwise); the expected reward is
+   R_j(t) * p(d) with d the distance of the farthest helper and p that helper's and the
+   lead's capture parameters, or R_j(t) * p_min with fewer than b_j vehicles alive. The
+   target is removed whether or not the capture succeeds.
 
 Then the policy replans at once. The mission ends at ``mission_time`` (visits at exactly that
-instant count), when no target is left or still to appear before it, or when no vehicle is left.
+instant count), when no target is left or still to appear before it, when no vehicle is left or
+still to join, or when interrupted (Ctrl-C: the result so far, ``end_reason`` ``interrupted``).
 
 Termination: every step ends at an event or after at least the formulation's ``min_step``; there
-are at most N appearances, N visits and M failures, so a mission has at most
-``2N + M + mission_time / min_step + 1`` steps; ``max_steps`` (default 100000) caps it in any case.
+are at most N appearances, N visits, N disappearances, M joins, M failures and one event per
+motion waypoint, so a mission has finitely many steps; ``max_steps`` (default 100000) caps it in
+any case.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -51,6 +61,7 @@ def run_mission(
     solver_info: dict[str, Any] | None = None,
     formulation: str = "paper",
     seed: int | None = None,
+    on_step: Callable[[float, int], None] | None = None,
 ) -> MissionResult:
     """Simulate one mission under ``policy``.
 
@@ -72,6 +83,8 @@ def run_mission(
         Formulation name, recorded in the result.
     seed : int, optional
         The seed, recorded in the result.
+    on_step : callable, optional
+        Called as ``on_step(t, steps)`` after every step (progress display).
 
     Returns
     -------
@@ -84,19 +97,27 @@ def run_mission(
     steps: list[StepRecord] = []
     trigger = "start"
     end_reason = "mission_time"
-    while True:
-        reason = sim.finished()
-        if reason is not None:
-            end_reason = reason
-            break
-        if len(steps) >= max_steps:
-            end_reason = "step_limit"
-            break
-        start = sim.t
-        decision = policy.decide(sim.state())
-        events = sim.advance(decision)
-        steps.append(_record(len(steps), start, trigger, sim.t - start, decision))
-        trigger = "+".join(events)
+    try:
+        while True:
+            reason = sim.finished()
+            if reason is not None:
+                end_reason = reason
+                break
+            if len(steps) >= max_steps:
+                end_reason = "step_limit"
+                break
+            start = sim.t
+            decision = policy.decide(sim.state())
+            events = sim.advance(decision)
+            steps.append(_record(len(steps), start, trigger, sim.t - start, decision))
+            trigger = "+".join(events)
+            if on_step is not None:
+                on_step(sim.t, len(steps))
+    except KeyboardInterrupt:
+        # The state is consistent between steps and inside `advance` up to the row it records;
+        # what was simulated so far is returned, marked, for the caller to write.
+        end_reason = "interrupted"
+        sim.trim()
     return MissionResult(
         scenario=scenario.name,
         solver=dict(solver_info or {"name": getattr(policy, "name", "policy")}),
@@ -113,6 +134,9 @@ def run_mission(
         steps=tuple(steps),
         failures=sim.failures,
         policy=getattr(policy, "name", "policy"),
+        joins=sim.joins,
+        vanished=sim.vanished,
+        target_tracks=tuple(sim.tracks),
     )
 
 
@@ -146,29 +170,39 @@ class _Mission:
         self.t = 0.0
         self.pos = np.array(scenario.vehicle_positions, dtype=float)
         self.heading = np.array([v.heading for v in scenario.vehicles], dtype=float)
-        self.alive = np.ones(len(scenario.vehicles), dtype=bool)
+        self.alive = np.zeros(len(scenario.vehicles), dtype=bool)
+        self.joined = np.zeros(len(scenario.vehicles), dtype=bool)
         self.appeared = np.zeros(len(scenario.targets), dtype=bool)
         self.visited = np.zeros(len(scenario.targets), dtype=bool)
+        self.gone = np.zeros(len(scenario.targets), dtype=bool)
         self.captures: list[Capture] = []
         self.failures: dict[str, float] = {}
+        self.joins: dict[str, float] = {}
+        self.vanished: dict[str, float] = {}
         self.times: list[float] = []
         self.rows: list[tuple[tuple[float, float] | None, ...]] = []
+        self.tracks: list[tuple[tuple[float, float], ...]] = []
         self.speeds = scenario.speeds
         self.fail_times = scenario.fail_times
+        self.join_times = scenario.join_times
         self.appear_times = scenario.target_array("appears_at")
+        self.vanish_times = scenario.vanish_times
+        self.team_sizes = scenario.team_sizes
         self.sizes = scenario.target_array("size")
-        self.ypos = scenario.target_positions
+        self.ypos = np.array(scenario.target_positions_at(0.0), dtype=float)
         self.r_max = scenario.target_array("reward")
         self.deadline = scenario.target_array("deadline")
         self.alpha = scenario.target_array("alpha")
         self.beta = scenario.target_array("beta")
+        # Vehicles present from the start are in the first trajectory row, as before any event.
+        self.joined[:] = self.alive[:] = self.join_times <= 0.0
         self._record_row()
         self.process_instant(forced=())
 
     # -- queries ---------------------------------------------------------------------------
     @property
     def active(self) -> np.ndarray:
-        return self.appeared & ~self.visited
+        return self.appeared & ~self.visited & ~self.gone
 
     def state(self) -> MissionState:
         return MissionState(
@@ -177,11 +211,14 @@ class _Mission:
             headings=self.heading.copy(),
             alive=self.alive.copy(),
             active=self.active,
+            target_positions=self.ypos.copy() if self.sc.moving else None,
         )
 
     def finished(self) -> str | None:
         if not self.alive.any():
-            return "no_vehicles"
+            joining = ~self.joined & (self.join_times <= self.sc.mission_time)
+            if not (joining & (self.fail_times > self.join_times)).any():
+                return "no_vehicles"
         pending = ~self.appeared & (self.appear_times <= self.sc.mission_time)
         if not self.active.any() and not pending.any():
             return "all_targets_visited"
@@ -197,6 +234,9 @@ class _Mission:
         velocity = np.zeros_like(self.pos)
         velocity[alive, 0] = self.speeds[alive] * np.cos(self.heading[alive])
         velocity[alive, 1] = self.speeds[alive] * np.sin(self.heading[alive])
+        active = self.active
+        moving = self.sc.moving
+        target_velocity = self.sc.target_velocities_at(self.t) if moving else None
 
         candidates = {
             "action_horizon": self.t + decision.duration,
@@ -204,9 +244,18 @@ class _Mission:
             "appearance": _min_or_inf(self.appear_times[~self.appeared]),
             "mission_time": self.sc.mission_time,
         }
-        vi, tj = np.flatnonzero(alive), np.flatnonzero(self.active)
-        entry = first_entry_times(self.pos[vi], velocity[vi], self.ypos[tj], self.sizes[tj])
+        vi, tj = np.flatnonzero(alive), np.flatnonzero(active)
+        entry = first_entry_times(self.pos[vi], velocity[vi], self.ypos[tj], self.sizes[tj],
+                                  None if target_velocity is None else target_velocity[tj])
         candidates["capture"] = self.t + (entry.min() if entry.size else math.inf)
+        # Kept out of the dict unless they can happen, so the names of the events that end a
+        # step stay as they were for scenarios without these features.
+        if not self.joined.all():
+            candidates["join"] = _min_or_inf(self.join_times[~self.joined])
+        if np.isfinite(self.vanish_times[active]).any():
+            candidates["disappearance"] = _min_or_inf(self.vanish_times[active])
+        if moving:
+            candidates["course_change"] = _min_or_inf(self.sc.next_motion_change(self.t)[active])
         t_new = min(candidates.values())
         if not math.isfinite(t_new):  # cannot happen: mission_time is finite; keep it loud
             raise RuntimeError("no next event")
@@ -220,17 +269,30 @@ class _Mission:
             forced = [(int(vi[a]), int(tj[b])) for a, b in hit]
         self.pos[alive] += velocity[alive] * dt
         self.t = t_new
+        if moving:
+            self.ypos = np.array(self.sc.target_positions_at(t_new), dtype=float)
         self._record_row()
         self.process_instant(forced)
         return events
 
     def process_instant(self, forced: tuple[tuple[int, int], ...] | list[tuple[int, int]]) -> None:
-        """Failures, then appearances, then visits at the current instant."""
+        """Failures, joins, appearances, disappearances, then visits at the current instant."""
         t = self.t
         for i in np.flatnonzero(self.alive & (self.fail_times <= t)):
             self.alive[i] = False
             self.failures[self.sc.vehicle_ids[i]] = float(self.fail_times[i])
+        for i in np.flatnonzero(~self.joined & (self.join_times <= t)):
+            self.joined[i] = True
+            if self.fail_times[i] > t:
+                self.alive[i] = True
+                if self.join_times[i] > 0.0:
+                    self.joins[self.sc.vehicle_ids[i]] = float(self.join_times[i])
+            elif self.fail_times[i] > 0.0 and self.sc.vehicle_ids[i] not in self.failures:
+                self.failures[self.sc.vehicle_ids[i]] = float(self.fail_times[i])
         self.appeared |= self.appear_times <= t
+        for j in np.flatnonzero(self.active & (self.vanish_times <= t)):
+            self.gone[j] = True
+            self.vanished[self.sc.target_ids[j]] = float(self.vanish_times[j])
         if not self.alive.any():
             return
         inside: dict[int, set[int]] = {}
@@ -248,10 +310,14 @@ class _Mission:
         table = self.sc.capture_table
         others = np.flatnonzero(self.alive)
         others = others[others != lead]
+        b = int(self.team_sizes[j])
         r = float(reward(self.t, self.r_max[j], self.deadline[j], self.alpha[j], self.beta[j]))
-        if others.size:
-            # argmin returns the first minimum: ties go to the vehicle listed first.
-            helper = int(others[np.argmin(dist[others] / self.speeds[others])])
+        team: tuple[str, ...] = ()
+        if others.size >= b - 1:
+            # A stable sort by travel time: ties go to the vehicle listed first.
+            helpers = others[np.argsort(dist[others] / self.speeds[others], kind="stable")][: b - 1]
+            # p is set by the farthest helper (argmax: the first of equals, nearest in time).
+            helper = int(helpers[np.argmax(dist[helpers])]) if b > 2 else int(helpers[0])
             d = float(dist[helper])
             p = float(
                 capture_probability(
@@ -264,6 +330,8 @@ class _Mission:
             )
             helper_id: str | None = self.sc.vehicle_ids[helper]
             distance: float | None = d
+            if b > 2:  # a pair is (lead, helper) already
+                team = tuple(self.sc.vehicle_ids[i] for i in (lead, *helpers))
         else:
             p = float(table.single_p_min[j])
             helper_id, distance = None, None
@@ -280,6 +348,7 @@ class _Mission:
                 target_reward=r,
                 reward=r * p,
                 success=success,
+                team=team,
             )
         )
 
@@ -291,6 +360,15 @@ class _Mission:
                 for (x, y), a in zip(self.pos, self.alive, strict=True)
             )
         )
+        if self.sc.moving:
+            self.tracks.append(tuple((float(x), float(y)) for x, y in self.ypos))
+
+    def trim(self) -> None:
+        """Make the recorded trajectory consistent after an interruption mid-step."""
+        k = min(len(self.times), len(self.rows), len(self.tracks) if self.sc.moving else 1 << 62)
+        del self.times[k:], self.rows[k:]
+        if self.sc.moving:
+            del self.tracks[k:]
 
 
 def _min_or_inf(values: np.ndarray) -> float:

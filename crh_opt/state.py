@@ -23,6 +23,9 @@ class MissionState:
         Boolean mask of vehicles still in the mission, shape (M,).
     active : numpy.ndarray
         Boolean mask of targets present and not yet visited, shape (N,).
+    target_positions : numpy.ndarray or None
+        Where the targets are now, shape (N, 2), when some target moves; None means the
+        scenario's fixed positions.
     """
 
     time: float
@@ -30,3 +33,4 @@ class MissionState:
     headings: np.ndarray
     alive: np.ndarray
     active: np.ndarray
+    target_positions: np.ndarray | None = None

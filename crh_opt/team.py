@@ -106,6 +106,7 @@ def team_context(
     restarts: int = DEFAULT_RESTARTS,
     cold_restarts: int = DEFAULT_COLD_RESTARTS,
     ruin: int = DEFAULT_RUIN,
+    need: np.ndarray | None = None,
 ) -> TeamContext:
     """Form teams and plan their routes at t_k, warm-started from the previous step's plan.
 
@@ -134,13 +135,18 @@ def team_context(
     restarts, cold_restarts, ruin : int
         Ruin-and-recreate rounds (warm, extra when cold) and most targets removed per round
         (`crh_opt.teamplan.plan_routes`).
+    need : numpy.ndarray, optional
+        Vehicles each active target needs (b_j; default 2 each).
 
     Returns
     -------
     TeamContext
         The context.
     """
-    arrays = team_arrays(targets, positions, speeds, time, mission_time)
+    arrays = team_arrays(targets, positions, speeds, time, mission_time, need=need)
+    if need is not None and need.size:
+        # Teams at least as large as the largest b_j, so every target can be served.
+        team_size = max(team_size, int(need.max()))
     prev_teams = warm = None
     if previous is not None:
         vmap = {int(v): i for i, v in enumerate(vehicle_index)}

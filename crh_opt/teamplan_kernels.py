@@ -936,6 +936,8 @@ def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, heading
     vel = np.empty((m, 2))
     reached = np.empty((m, 2))
     times = np.empty(members.shape[1])
+    hdist = np.empty(m)
+    htime = np.empty(m)
     t_end = A.time + step
     for b in range(headings.shape[0]):
         for i in range(m):
@@ -969,9 +971,10 @@ def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, heading
             if te > A.mission_time:
                 continue
             li = lead[j]
-            if m == 1:
+            nd = A.need[j]
+            if m == 1 or m < nd:
                 p = A.single_p_min[j]
-            else:
+            elif nd == 2:
                 hi = -1
                 hbest = INF
                 hd = 0.0
@@ -986,6 +989,21 @@ def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, heading
                         hi = i
                         hd = d
                 p = probability_at(hd, A.d_star[j, li, hi], A.p_max[j, li, hi],
+                                   A.p_min[j, li, hi], A.decay[j, li, hi])
+            else:
+                # The simulator's Z_j^b: the nd - 1 others nearest by travel time (stable
+                # order); p from the farthest of them (first of equals).
+                for i in range(m):
+                    dx = A.positions[i, 0] + vel[i, 0] * s - A.y[j, 0]
+                    dy = A.positions[i, 1] + vel[i, 1] * s - A.y[j, 1]
+                    hdist[i] = math.sqrt(dx * dx + dy * dy)
+                    htime[i] = INF if i == li else hdist[i] / A.speeds[i]
+                order = np.argsort(htime, kind="mergesort")
+                hi = order[0]
+                for c in range(1, nd - 1):
+                    if hdist[order[c]] > hdist[hi]:
+                        hi = order[c]
+                p = probability_at(hdist[hi], A.d_star[j, li, hi], A.p_max[j, li, hi],
                                    A.p_min[j, li, hi], A.decay[j, li, hi])
             instep += reward_at(te, A.r_max[j], A.deadline[j], A.alpha[j], A.beta[j]) * p
         cont = 0.0

@@ -17,7 +17,7 @@ from crh_opt.problem import PkProblem
 
 KNOWN_TARGET_FIELDS = frozenset({
     "positions", "r_max", "deadline", "alpha", "beta", "size", "capture_offset", "d_star",
-    "p_max", "p_min", "decay", "single_p_min", "continuation", "wait",
+    "p_max", "p_min", "decay", "single_p_min", "continuation", "wait", "team_size",
 })
 KNOWN_PROBLEM_FIELDS = frozenset({
     "time", "horizon", "action_horizon", "positions", "speeds", "headings", "vehicle_index",
@@ -36,7 +36,8 @@ def features(problem: PkProblem) -> set[str]:
     Returns
     -------
     set of str
-        Some of ``turn_weight``, ``capture_offset``, ``wait``, ``lookahead``, and
+        Some of ``turn_weight``, ``capture_offset``, ``wait``, ``lookahead``, ``teams`` (a
+        target needs more than two vehicles), and
         ``unknown:<field>`` for core fields this module does not know that are not at default.
     """
     out: set[str] = set()
@@ -49,6 +50,8 @@ def features(problem: PkProblem) -> set[str]:
         out.add("wait")
     if getattr(tg, "continuation", None) is not None:
         out.add("lookahead")
+    if getattr(tg, "team_size", None) is not None:
+        out.add("teams")
     for obj, known in ((tg, KNOWN_TARGET_FIELDS), (problem, KNOWN_PROBLEM_FIELDS)):
         for f in dataclasses.fields(obj):
             if f.name in known:
