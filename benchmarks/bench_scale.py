@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 import crh_opt
+from benchmarks import bench_grid
 from crh_opt.controller import CRHController
 from crh_opt.families import get_family
 from crh_opt.fileio import atomic_write_text
@@ -131,8 +132,17 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "mission_wall_s_median": statistics.median(runs[s]["wall_time_s"]
                                                            for s in seeds),
                 "fallbacks": sum(runs[s].get("fallbacks", 0) for s in seeds),
+                "ratios": {b: _ratio_on_shared(runs, methods[b]) for b in bases},
             })
     return out
+
+
+def _ratio_on_shared(runs: dict[int, dict[str, Any]], base: dict[int, dict[str, Any]]
+                     ) -> float | None:
+    """Mean reward over mean reward of ``base`` on the missions both ran."""
+    shared = [s for s in runs if s in base]
+    den = sum(base[s]["reward"] for s in shared)
+    return sum(runs[s]["reward"] for s in shared) / den if shared and den > 0 else None
 
 
 class _Timed:
@@ -324,7 +334,21 @@ def targets(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
     return out
 
 
-READING = """## Reading these numbers
+def reading(summary: list[dict[str, Any]]) -> str:
+    """The report's reading notes, with this run's figures where they quote one."""
+
+    def ratio(fam: str, base: str | None = None) -> str:
+        s = next((x for x in summary if x["family"] == fam and x["method"] == "team"), None)
+        if s is None:
+            return "-"
+        if base is None:
+            v = s["ratio_to_best_baseline_mean"]
+            return "-" if v is None else f"{v:.3f}"
+        v = s.get("ratios", {}).get(base)
+        return "-" if v is None else f"{v:.2f}"
+
+    ef = ("m4n16-emerging-failures", "m10n50-emerging-failures")
+    return f"""## Reading these numbers
 
 - At m50n200 the routing policy's default search (1000 descent solutions, then guided local
   search) takes about 185 s for one plan, and it re-plans at every event (~200 a mission), so
@@ -332,11 +356,13 @@ READING = """## Reading these numbers
   fits: the m50n200 rows compare against that weaker baseline, not the default one.
 - The assignment policy takes ~20 s a mission at m10n50, so it ran on 10 of the 30 missions
   there; it is far below the routing policy wherever both ran.
-- With emerging targets and failures the team formulation is level with the routing policy
-  (0.987 and 1.024 of its mean at m4n16 and m10n50), well short of the 1.10 target: both
-  re-plan from scratch at every event, so the events themselves give CRH no edge over this
-  baseline; against the assignment policy (the old baseline) it is 1.22 and 1.32 (paired
-  means; 30 and 10 missions).
+- With emerging targets and failures the team formulation gets {ratio(ef[0])} and
+  {ratio(ef[1])} of the routing policy's mean at m4n16 and m10n50, short of the 1.10 target:
+  both re-plan from scratch at every event with the same knowledge (the present targets and
+  vehicles, nothing of what is to come), so the events themselves give CRH no edge over this
+  baseline; the gain is the team plan's, as on the families without events. Against the
+  assignment policy (the old baseline) it is {ratio(ef[0], "assignment")} and
+  {ratio(ef[1], "assignment")} (paired means).
 - Ratios to the exhaustive-search bound above 1 are possible: that bound is the paper's step
   model (approximate), not a bound on the simulator's exact model.
 """
@@ -397,7 +423,7 @@ def markdown(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
         lines.append(f"| {r['formulation']} | {r['family']} | {r['solver']} | {opts} | "
                      f"{r['missions']} | {r['mean_reward']:.2f} | "
                      f"{100 * r['loss_vs_best']:.2f} % |")
-    lines += ["", READING, "![P_k time and reward](scale.png)", ""]
+    lines += ["", reading(summary), "![P_k time and reward](scale.png)", ""]
     return "\n".join(lines)
 
 
@@ -421,13 +447,19 @@ def main(argv: list[str] | None = None) -> int:
         timing.append(pk_times("lookahead-visits", None, fam, 1 if fam != "m2n4" else n))
         timing.append(pk_times("paper", None, fam, n))
     solvers = solver_check(args.quick)
+    grid = bench_grid.run(4 if args.quick else 12, 5 if args.quick else 15)
     memory = None if args.no_memory else peak_memory_mb("m50n200")
     checks = targets(summary, timing, solvers, memory)
+    checks.append((f"grid at 360 headings (M=2, N=8) <= {bench_grid.TARGET_RATIO:g}x a "
+                   "factorised single-core loop",
+                   f"{grid['ratio']:.2f}x (grid {grid['grid_median_ms']:.2f} ms, loop "
+                   f"{grid['loop_median_ms']:.2f} ms)", bool(grid["met"])))
     for what, val, ok in checks:
         print(f"{'MET    ' if ok else 'NOT MET'} {what}: {val}")
     out = Path(args.out)
     doc = {"command": command, "code_version": code_version(), "summary": summary,
            "timing": timing, "solvers": solvers, "peak_memory_mb": memory,
+           "grid_vs_factorised_loop": {k: v for k, v in grid.items() if k != "rows"},
            "targets": [{"target": w, "measured": v, "met": ok} for w, v, ok in checks],
            "resource_maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
     atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1) + "\n")
