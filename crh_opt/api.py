@@ -6,7 +6,7 @@ nothing here imports the packages that implement them.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -230,6 +230,7 @@ def simulate(
     max_steps: int = 100_000,
     *,
     policy: str = CRH_POLICY,
+    on_step: Callable[[float, int], None] | None = None,
 ) -> MissionResult:
     """Simulate a mission under the CRH controller or a registered baseline policy.
 
@@ -257,18 +258,22 @@ def simulate(
         ``crh`` (the CRH controller, the default) or a registered baseline policy such as
         ``assignment``, optionally with options (``routing:solution_limit=200``); solver and
         formulation then do not apply.
+    on_step : callable, optional
+        Called as ``on_step(t, steps)`` after every step, with the mission time reached and
+        the steps taken so far (progress display; see `crh_opt.simulator.run_mission`).
 
     Returns
     -------
     MissionResult
-        The mission's outcome.
+        The mission's outcome; on Ctrl-C, the mission so far, ``end_reason`` ``interrupted``.
     """
     sc = _as_scenario(scenario)
     solver_rng, sample_rng = _rngs(seed)
     if policy != CRH_POLICY:
         baseline = make_policy(sc, policy, solver_rng)
         return run_mission(sc, baseline, rng=sample_rng, sample=sample, max_steps=max_steps,
-                           solver_info={"name": policy}, formulation="-", seed=seed)
+                           solver_info={"name": policy}, formulation="-", seed=seed,
+                           on_step=on_step)
     form = get_formulation(formulation or sc.controller.formulation)
     solver = solver or form.default_solver
     check_supported(solver, form)
@@ -284,4 +289,5 @@ def simulate(
         solver_info=solver_description(solver, solver_options),
         formulation=form.name,
         seed=seed,
+        on_step=on_step,
     )

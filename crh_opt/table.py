@@ -8,6 +8,9 @@ the solver's own stats. Written as Markdown, LaTeX (booktabs), CSV, JSON and a f
 Several formulations side by side (`multi_row`): the bound figures once per scenario, then one
 column group per formulation (its reward, completion time, ratios and solver stats). With one
 formulation the table is the single-formulation one (`table_row`).
+
+A table stopped by Ctrl-C holds the rows finished before it (`interrupted_note`): the Markdown
+and LaTeX say so in a note, the CSV in a ``#`` comment line, the JSON in ``"interrupted": true``.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +50,25 @@ GROUP_COLUMNS = [
     ("time_ratio_to_min", "CRH time / min time"),
 ]
 """The columns of each formulation's group."""
+
+
+def interrupted_note(done: int, planned: int) -> str:
+    """The note an interrupted table carries.
+
+    Parameters
+    ----------
+    done : int
+        Rows (scenarios) finished.
+    planned : int
+        Rows asked for.
+
+    Returns
+    -------
+    str
+        One sentence.
+    """
+    return (f"Interrupted (Ctrl-C): {done} of {planned} scenarios done; the table holds those "
+            "rows only.")
 
 
 def table_row(
@@ -82,10 +104,19 @@ def table_row(
     -------
     dict
         The row (see the module docstring).
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C, also when the simulator caught it and returned an interrupted mission.
     """
     from crh_opt.api import simulate
 
     result = simulate(scenario, solver, solver_options, formulation, seed)
+    if result.end_reason == "interrupted":
+        # The simulator returns the mission so far on Ctrl-C; a row of it would pass for a
+        # finished one, so the interrupt goes on to the caller.
+        raise KeyboardInterrupt
     b = compute_bound(scenario, bound_method) if bound is None else bound
     reward, done = result.total_reward, result.completion_time
     return {
@@ -115,6 +146,8 @@ def multi_row(
     solver_options: Mapping[str, Any] | None = None,
     bound_method: str = "exhaustive",
     seed: int = 0,
+    *,
+    on_run: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """One row of a table with several formulations side by side.
 
@@ -132,12 +165,19 @@ def multi_row(
         Registered bound method (computed once for the scenario).
     seed : int
         The runs' seed (the same for every formulation).
+    on_run : callable, optional
+        Called with each formulation's name once its mission is done (progress display).
 
     Returns
     -------
     dict
         The `SHARED_KEYS` fields, then ``formulations``: formulation -> the other fields of
         its `table_row`.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C (the row is then not made: a partial row would not fit the table).
     """
     b = compute_bound(scenario, bound_method)
     row: dict[str, Any] = {}
@@ -146,6 +186,8 @@ def multi_row(
         full = table_row(scenario, solver, solver_options, f, bound_method, seed, bound=b)
         row.update({k: full[k] for k in SHARED_KEYS})
         groups[f] = {k: v for k, v in full.items() if k not in SHARED_KEYS}
+        if on_run is not None:
+            on_run(f)
     row["formulations"] = groups
     return row
 
@@ -165,7 +207,7 @@ def _cell(value: Any, digits: int = 4) -> str:
     return str(value)
 
 
-def markdown(rows: Sequence[dict[str, Any]], command: str) -> str:
+def markdown(rows: Sequence[dict[str, Any]], command: str, note: str | None = None) -> str:
     """Table I as Markdown, the producing command at the top.
 
     Parameters
@@ -174,6 +216,8 @@ def markdown(rows: Sequence[dict[str, Any]], command: str) -> str:
         Rows from `table_row`.
     command : str
         The command that made the table.
+    note : str, optional
+        A note shown in bold under the command (`interrupted_note`).
 
     Returns
     -------
@@ -183,8 +227,8 @@ def markdown(rows: Sequence[dict[str, Any]], command: str) -> str:
     groups = _groups(rows)
     if groups is None:
         head = "| " + " | ".join(h for _, h in COLUMNS) + " | bound method | solver s |"
-        lines = ["# Bound versus CRH (Table I)", "", f"Command: `{command}`", "", head,
-                 "|" + "---|" * (len(COLUMNS) + 2)]
+        lines = ["# Bound versus CRH (Table I)", "", f"Command: `{command}`", "",
+                 *_note_lines(note), head, "|" + "---|" * (len(COLUMNS) + 2)]
         for r in rows:
             cells = [_cell(r[k]) for k, _ in COLUMNS]
             lines.append("| " + " | ".join(cells) + f" | {r['bound_method']} "
@@ -194,7 +238,7 @@ def markdown(rows: Sequence[dict[str, Any]], command: str) -> str:
         heads += [f"{f}: {h}" for f in groups for _, h in [*GROUP_COLUMNS, ("", "solver s")]]
         heads.append("bound method")
         lines = ["# Bound versus CRH (Table I)", "", f"Command: `{command}`", "",
-                 "One column group per formulation: "
+                 *_note_lines(note), "One column group per formulation: "
                  + ", ".join(f"`{f}`" for f in groups) + ".", "",
                  "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
         for r in rows:
@@ -213,13 +257,20 @@ def markdown(rows: Sequence[dict[str, Any]], command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def latex(rows: Sequence[dict[str, Any]]) -> str:
+def _note_lines(note: str | None) -> list[str]:
+    return [] if note is None else [f"**{note}**", ""]
+
+
+def latex(rows: Sequence[dict[str, Any]], note: str | None = None) -> str:
     """Table I as a booktabs LaTeX table, ready to paste.
 
     Parameters
     ----------
     rows : sequence of dict
         Rows from `table_row`.
+    note : str, optional
+        A note (`interrupted_note`), written as a comment under the first line and appended
+        to the caption.
 
     Returns
     -------
@@ -228,7 +279,8 @@ def latex(rows: Sequence[dict[str, Any]]) -> str:
         formulations, one multicolumn group per formulation.
     """
     groups = _groups(rows)
-    lines = [BOOKTABS_NOTE, r"\begin{table}[t]", r"\centering"]
+    lines = [BOOKTABS_NOTE, *([] if note is None else [f"% {note}"]), r"\begin{table}[t]",
+             r"\centering"]
     if groups is None:
         lines += [r"\begin{tabular}{l" + "r" * 6 + "}", r"\toprule",
                   r"Case & ES reward bound & CRH reward & ratio & ES time bound & CRH time & "
@@ -253,7 +305,8 @@ def latex(rows: Sequence[dict[str, Any]]) -> str:
                 cells += [_cell(r["formulations"][f][k]) for k, _ in GROUP_COLUMNS]
             lines.append(" & ".join(cells) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}",
-              r"\caption{Comparison between the CRH controller and approximate bounds.}",
+              r"\caption{Comparison between the CRH controller and approximate bounds."
+              + ("" if note is None else f" {_tex(note)}") + "}",
               r"\end{table}"]
     return "\n".join(lines) + "\n"
 
@@ -294,7 +347,8 @@ def flat_rows(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[dict[str,
 
 
 def write_table(rows: Sequence[dict[str, Any]], out: str | Path, command: str,
-                stem: str = "table1") -> None:
+                stem: str = "table1", *, interrupted: bool = False,
+                planned: int | None = None) -> None:
     """Write ``STEM.md``, ``.tex``, ``.csv``, ``.json`` and ``.png`` into directory ``out``.
 
     Parameters
@@ -308,11 +362,20 @@ def write_table(rows: Sequence[dict[str, Any]], out: str | Path, command: str,
         The command that made the table.
     stem : str
         File name stem.
+    interrupted : bool
+        The run was stopped (Ctrl-C) before every row was done: each file says so
+        (`interrupted_note`; in the JSON ``"interrupted": true`` and ``"scenarios_planned"``).
+    planned : int, optional
+        Rows asked for (default: ``len(rows)``), for the note.
     """
     base = Path(out) / stem
-    atomic_write_text(base.with_suffix(".md"), markdown(rows, command))
-    atomic_write_text(base.with_suffix(".tex"), latex(rows))
+    planned = len(rows) if planned is None else planned
+    note = interrupted_note(len(rows), planned) if interrupted else None
+    atomic_write_text(base.with_suffix(".md"), markdown(rows, command, note))
+    atomic_write_text(base.with_suffix(".tex"), latex(rows, note))
     buf = io.StringIO()
+    if note is not None:
+        buf.write(f"# {note}\n")
     fields, records = flat_rows(rows)
     writer = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore")
     writer.writeheader()
@@ -323,12 +386,14 @@ def write_table(rows: Sequence[dict[str, Any]], out: str | Path, command: str,
     if groups is not None:
         doc = {"format": "crh-table-multi/1", "command": command, "formulations": groups,
                "rows": list(rows)}
+    if interrupted:
+        doc.update(interrupted=True, scenarios_planned=planned)
     atomic_write_text(base.with_suffix(".json"), json.dumps(doc, indent=1, allow_nan=False)
                       + "\n")
-    _figure(rows, base.with_suffix(".png"))
+    _figure(rows, base.with_suffix(".png"), note)
 
 
-def _figure(rows: Sequence[dict[str, Any]], path: Path) -> None:
+def _figure(rows: Sequence[dict[str, Any]], path: Path, note: str | None = None) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -352,4 +417,6 @@ def _figure(rows: Sequence[dict[str, Any]], path: Path) -> None:
     ax.set_xticks(list(x), [str(r["scenario"]) for r in rows], rotation=20, fontsize=7)
     ax.set_ylabel("reward")
     ax.legend(fontsize=8)
+    if note is not None:
+        ax.set_title(note, fontsize=8)
     atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=130))

@@ -1,4 +1,9 @@
-"""Reward upper bounds and completion-time bounds of the step model (Section III-B)."""
+"""Reward upper bounds and completion-time bounds of the step model (Section III-B).
+
+With ``--method all`` a progress bar over the methods goes to stderr when it is a terminal (not
+with ``--no-progress``). On Ctrl-C the bounds finished so far are printed, marked interrupted
+(``"interrupted": true`` and ``"methods_not_run"`` in the JSON), and the command exits 130.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,17 @@ import math
 from typing import Any
 
 from crh_opt.bounding import compute_bound
-from crh_opt.commands.common import add_scenario, dumps, emit, scenario
+from crh_opt.commands.common import (
+    add_progress,
+    add_scenario,
+    dumps,
+    emit,
+    interrupted,
+    is_interrupt,
+    progress_bar,
+    scenario,
+    show_progress,
+)
 from crh_opt.errors import OptionError
 from crh_opt.plugins import BOUNDS
 
@@ -37,6 +52,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print crh-bound/1 JSON")
     parser.add_argument("--no-timing", action="store_true",
                         help="leave wall-clock fields out of the JSON")
+    add_progress(parser)
 
 
 def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
@@ -86,13 +102,28 @@ def run(args: argparse.Namespace) -> int:
     -------
     int
         Exit status (0 also when a method reports ``time_limit`` or ``too_large``: the status
-        field says so).
+        field says so; 130 when interrupted).
     """
     names = list(BOUNDS) if args.method == "all" else [args.method]
     opts = {name: method_options(args, name) for name in names}
     sc = scenario(args)
     shared: dict[str, Any] = {}
-    results = [compute_bound(sc, name, opts[name], shared) for name in names]
+    results: list[Any] = []
+    # One method is one unit of work with no progress to show inside it: no bar.
+    bar = progress_bar(show_progress(args) and len(names) > 1, total=len(names), unit="method")
+    try:
+        for name in names:
+            bar.set_postfix_str(name)
+            results.append(compute_bound(sc, name, opts[name], shared))
+            bar.update()
+    except (KeyboardInterrupt, SystemError) as exc:
+        if not is_interrupt(exc):
+            raise
+    finally:
+        bar.close()
+    not_run = names[len(results):]
+    if not results:
+        return interrupted(f"no bound method finished ({', '.join(not_run)}); nothing printed")
     timing = not args.no_timing
     if args.method != "all":
         doc = {**results[0].to_dict(timing), "scenario": sc.name}
@@ -115,7 +146,12 @@ def run(args: argparse.Namespace) -> int:
         "status": best.status if best is not None else "failed: no method established a bound",
         "results": [r.to_dict(timing) for r in results],
     }
+    if not_run:
+        doc.update(interrupted=True, methods_not_run=not_run)
     emit(dumps(doc) if args.json else format_all(doc), None)
+    if not_run:
+        return interrupted(f"printed the {len(results)} of {len(names)} bounds finished so far "
+                           f"(not run: {', '.join(not_run)})")
     return 0
 
 
@@ -217,7 +253,8 @@ def format_all(doc: dict[str, Any]) -> str:
     str
         The tightest bound, a table (reward bound, feasible value, gap, the three labelled
         completion-time figures, wall seconds, status), the exhaustive method's best sequence,
-        the model's notes and a legend saying which time is which.
+        the model's notes and a legend saying which time is which; after Ctrl-C, a line
+        naming the methods not run.
     """
     results = doc["results"]
     head = (f"{doc['scenario']}: tightest bound {_num(doc['bound'])} ({doc['bound_method']})"
@@ -229,6 +266,9 @@ def format_all(doc: dict[str, Any]) -> str:
              _num(r["completion_time_of_best"]), _num(r["time_lower_bound"]),
              _wall(r["elapsed_s"]), r["status"]] for r in results]
     lines = [head, "", *_aligned(header, rows)]
+    if doc.get("interrupted"):
+        lines += ["", f"  interrupted (Ctrl-C): not run: {', '.join(doc['methods_not_run'])}; "
+                  "the tightest bound is over the methods above"]
     exhaustive = next((r for r in results if r["method"] == "exhaustive"), None)
     if exhaustive is not None:
         lines += _sequence(exhaustive, "best sequence of the exhaustive search")

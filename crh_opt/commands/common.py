@@ -168,3 +168,106 @@ def dumps(doc: Any) -> str:
         Indented JSON.
     """
     return json.dumps(doc, indent=1, allow_nan=False) + "\n"
+
+
+INTERRUPTED = 130
+"""Exit status of a command stopped by Ctrl-C (128 + SIGINT), also after writing partial output."""
+
+
+def add_progress(parser: argparse.ArgumentParser) -> None:
+    """Add ``--no-progress``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress bar (shown on stderr only when it is a terminal)")
+
+
+def show_progress(args: argparse.Namespace) -> bool:
+    """Whether to draw a progress bar: stderr is a terminal and ``--no-progress`` is not given.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments (with ``no_progress`` from `add_progress`).
+
+    Returns
+    -------
+    bool
+        True to show the bar.
+    """
+    if getattr(args, "no_progress", False):
+        return False
+    isatty = getattr(sys.stderr, "isatty", None)
+    try:
+        return bool(isatty()) if callable(isatty) else False
+    except ValueError:  # a closed stream
+        return False
+
+
+def progress_bar(enabled: bool, **kwargs: Any) -> Any:
+    """A tqdm bar on stderr, as `crh_opt.sweep.run_sweep` draws one.
+
+    Parameters
+    ----------
+    enabled : bool
+        Draw it (`show_progress`); a disabled bar accepts the same calls and prints nothing.
+    **kwargs
+        Further `tqdm.tqdm` arguments (``total``, ``unit``, ``bar_format``, ...).
+
+    Returns
+    -------
+    tqdm.tqdm
+        The bar; close it before writing to stderr.
+    """
+    from tqdm import tqdm
+
+    kwargs.setdefault("smoothing", 0.05)
+    return tqdm(file=sys.stderr, disable=not enabled, dynamic_ncols=True, **kwargs)
+
+
+def is_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` is Ctrl-C, or the error a compiled kernel raises in its place.
+
+    A KeyboardInterrupt that arrives while a numba kernel calls back into Python comes out of
+    the kernel as ``SystemError: ... returned a result with an exception set``, caused by the
+    KeyboardInterrupt.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The exception caught.
+
+    Returns
+    -------
+    bool
+        True when ``exc`` or one of the exceptions it was raised from is a KeyboardInterrupt.
+    """
+    seen: BaseException | None = exc
+    for _ in range(16):  # a chain of causes is short; never loop on a cyclic one
+        if seen is None:
+            return False
+        if isinstance(seen, KeyboardInterrupt):
+            return True
+        seen = seen.__cause__ or seen.__context__
+    return False
+
+
+def interrupted(message: str) -> int:
+    """Print ``crh-opt: interrupted; MESSAGE`` on stderr and return `INTERRUPTED`.
+
+    Parameters
+    ----------
+    message : str
+        What was written of the work done before Ctrl-C.
+
+    Returns
+    -------
+    int
+        130.
+    """
+    print(f"crh-opt: interrupted; {message}", file=sys.stderr)
+    return INTERRUPTED

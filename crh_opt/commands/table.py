@@ -1,12 +1,18 @@
-"""Table I: reward bound versus CRH reward and time, one row per scenario (MD, LaTeX, CSV, JSON)."""
+"""Table I: reward bound versus CRH reward and time, one row per scenario (MD, LaTeX, CSV, JSON).
+
+A progress bar over the missions (scenarios x formulations) goes to stderr when it is a terminal
+(not with ``--no-progress``). On Ctrl-C the rows finished so far are written, marked
+interrupted, and the command exits 130.
+"""
 
 from __future__ import annotations
 
 import argparse
 import shlex
 import sys
+from typing import Any
 
-from crh_opt.commands.common import formulation_name, seed_value, solver_options
+from crh_opt.commands.common import add_progress, formulation_name, seed_value, solver_options
 
 
 def formulation_list(text: str) -> list[str]:
@@ -52,6 +58,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="reports",
                         help="output directory, created if missing (default reports)")
     parser.add_argument("--stem", default="table1", help="file name stem (default table1)")
+    add_progress(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,12 +76,18 @@ def run(args: argparse.Namespace) -> int:
     """
     from pathlib import Path
 
+    from crh_opt.commands.common import (
+        interrupted,
+        is_interrupt,
+        progress_bar,
+        show_progress,
+    )
     from crh_opt.errors import OptionError
     from crh_opt.fileio import check_writable
     from crh_opt.plugins import BOUNDS
     from crh_opt.scenario import load_scenario
     from crh_opt.solving import solver_description
-    from crh_opt.table import markdown, multi_row, table_row, write_table
+    from crh_opt.table import interrupted_note, markdown, multi_row, table_row, write_table
 
     BOUNDS.lookup(args.bound)
     formulations = list(args.formulation)
@@ -90,14 +103,34 @@ def run(args: argparse.Namespace) -> int:
     scenarios = [load_scenario(p) for p in args.scenarios]  # all validated before any work
     out.mkdir(parents=True, exist_ok=True)
     check_writable(out / f"{args.stem}.md", "--out")
-    if len(formulations) > 1:
-        rows = [multi_row(sc, formulations, args.solver, opts, args.bound, args.seed)
-                for sc in scenarios]
-    else:
-        formulation = formulations[0] if formulations else None
-        rows = [table_row(sc, args.solver, opts, formulation, args.bound, args.seed)
-                for sc in scenarios]
+    rows: list[dict[str, Any]] = []
+    stopped = False
+    bar = progress_bar(show_progress(args), total=len(scenarios) * max(1, len(formulations)),
+                       unit="mission")
+    try:
+        for sc in scenarios:
+            bar.set_postfix_str(sc.name, refresh=False)
+            if len(formulations) > 1:
+                rows.append(multi_row(sc, formulations, args.solver, opts, args.bound,
+                                      args.seed, on_run=lambda _f: bar.update()))
+            else:
+                formulation = formulations[0] if formulations else None
+                rows.append(table_row(sc, args.solver, opts, formulation, args.bound,
+                                      args.seed))
+                bar.update()
+    except (KeyboardInterrupt, SystemError) as exc:
+        if not is_interrupt(exc):
+            raise
+        stopped = True
+    finally:
+        bar.close()
+    if stopped and not rows:
+        return interrupted(f"no scenario was done; nothing written to {out}")
     command = "crh-opt table " + " ".join(shlex.quote(a) for a in sys.argv[2:])
-    write_table(rows, args.out, command, args.stem)
-    sys.stdout.write(markdown(rows, command))
+    write_table(rows, args.out, command, args.stem, interrupted=stopped, planned=len(scenarios))
+    note = interrupted_note(len(rows), len(scenarios)) if stopped else None
+    sys.stdout.write(markdown(rows, command, note))
+    if stopped:
+        return interrupted(f"wrote the {len(rows)} of {len(scenarios)} table rows done so far "
+                           f"to {out / args.stem}.{{md,tex,csv,json,png}}")
     return 0
