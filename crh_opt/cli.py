@@ -17,7 +17,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from crh_opt.errors import CrhError
+from crh_opt.errors import CrhError, is_interrupt
 
 COMMANDS: dict[str, str] = {
     "simulate": "crh_opt.commands.simulate",
@@ -82,7 +82,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return fail(str(exc))
     except OSError as exc:
         return fail(f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:
+        # Ctrl-C inside a compiled kernel surfaces as a SystemError caused by it.
+        if not is_interrupt(exc):
+            raise
         print("crh-opt: interrupted", file=sys.stderr)
         return 130
 

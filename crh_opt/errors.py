@@ -49,3 +49,30 @@ class ScenarioError(CrhError, ValueError):
 
 class OptionError(CrhError, ValueError):
     """A solver, bound or command-line option is unknown or has a bad value."""
+
+
+def is_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` is Ctrl-C, or the error a compiled kernel raises in its place.
+
+    A KeyboardInterrupt that arrives while a numba kernel calls back into Python comes out of
+    the kernel as ``SystemError: ... returned a result with an exception set``, caused by the
+    KeyboardInterrupt.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The exception caught.
+
+    Returns
+    -------
+    bool
+        True when ``exc`` or one of the exceptions it was raised from is a KeyboardInterrupt.
+    """
+    seen: BaseException | None = exc
+    for _ in range(16):  # a chain of causes is short; never loop on a cyclic one
+        if seen is None:
+            return False
+        if isinstance(seen, KeyboardInterrupt):
+            return True
+        seen = seen.__cause__ or seen.__context__
+    return False

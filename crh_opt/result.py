@@ -124,7 +124,8 @@ class MissionResult:
     end_time : float
         When the mission ended.
     end_reason : str
-        ``mission_time``, ``all_targets_visited``, ``no_vehicles`` or ``step_limit``.
+        ``mission_time``, ``all_targets_visited``, ``no_vehicles``, ``step_limit`` or
+        ``interrupted`` (Ctrl-C: the mission so far).
     vehicles : tuple of str
         Vehicle ids (order of the trajectory's position rows).
     targets : tuple of str

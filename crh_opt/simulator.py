@@ -40,6 +40,7 @@ import numpy as np
 
 from crh_opt.capture import capture_probability
 from crh_opt.controller import Decision, Policy
+from crh_opt.errors import is_interrupt
 from crh_opt.geometry import first_entry_times
 from crh_opt.result import Capture, MissionResult, StepRecord
 from crh_opt.reward import reward
@@ -113,7 +114,10 @@ def run_mission(
             trigger = "+".join(events)
             if on_step is not None:
                 on_step(sim.t, len(steps))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:
+        # Ctrl-C inside a compiled kernel surfaces as a SystemError caused by it.
+        if not is_interrupt(exc):
+            raise
         # The state is consistent between steps and inside `advance` up to the row it records;
         # what was simulated so far is returned, marked, for the caller to write.
         end_reason = "interrupted"
@@ -125,7 +129,7 @@ def run_mission(
         seed=seed,
         sampled=sample,
         captures=tuple(sim.captures),
-        end_time=sim.t,
+        end_time=sim.times[-1] if end_reason == "interrupted" else sim.t,
         end_reason=end_reason,
         vehicles=scenario.vehicle_ids,
         targets=scenario.target_ids,

@@ -390,6 +390,9 @@ def run_task(task: Task) -> dict[str, Any]:
     result = simulate(sc, policy=task.policy, solver=task.solver,
                       solver_options=dict(task.solver_options),
                       formulation=task.formulation, seed=task.seed)
+    if result.end_reason == "interrupted":
+        # A partial mission is not a row: a resumed sweep must run it again.
+        raise KeyboardInterrupt
     wall = time.perf_counter() - started
     row: dict[str, Any] = {
         "family": task.family, "scenario": sc.name, "seed": task.seed, "solver": task.solver,

@@ -162,7 +162,8 @@ def test_simulate_ctrl_c_summary_says_interrupted(cli: Cli, tiny: list[str],
 def test_simulate_ctrl_c_inside_a_compiled_kernel(cli: Cli, tiny: list[str], tmp_path: Path,
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     """Ctrl-C that a numba kernel turns into SystemError is still an interrupt (exit 130, one
-    line), not a traceback; a SystemError of any other cause is not."""
+    line, the mission so far written), not a traceback; a SystemError of any other cause is
+    not."""
 
     def decide(self: CRHController, state: Any) -> Any:
         try:
@@ -172,7 +173,8 @@ def test_simulate_ctrl_c_inside_a_compiled_kernel(cli: Cli, tiny: list[str], tmp
 
     monkeypatch.setattr(CRHController, "decide", decide)
     run = cli("simulate", tiny[0], *FAST, "--out", str(tmp_path / "s.txt"))
-    assert run.returncode == 130 and run.stderr == "crh-opt: interrupted\n"
+    assert run.returncode == 130 and run.stderr.startswith("crh-opt: interrupted")
+    assert len(run.stderr.splitlines()) == 1 and (tmp_path / "s.txt").exists()
     assert not is_interrupt(SystemError("other")) and is_interrupt(KeyboardInterrupt())
 
 

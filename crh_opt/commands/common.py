@@ -7,6 +7,7 @@ import json
 import sys
 from typing import Any
 
+from crh_opt.errors import is_interrupt as is_interrupt  # re-exported for the commands
 from crh_opt.options import parse_pairs
 from crh_opt.plugins import FORMULATIONS, SOLVERS
 from crh_opt.scenario import Scenario, load_scenario
@@ -227,33 +228,6 @@ def progress_bar(enabled: bool, **kwargs: Any) -> Any:
 
     kwargs.setdefault("smoothing", 0.05)
     return tqdm(file=sys.stderr, disable=not enabled, dynamic_ncols=True, **kwargs)
-
-
-def is_interrupt(exc: BaseException) -> bool:
-    """Whether ``exc`` is Ctrl-C, or the error a compiled kernel raises in its place.
-
-    A KeyboardInterrupt that arrives while a numba kernel calls back into Python comes out of
-    the kernel as ``SystemError: ... returned a result with an exception set``, caused by the
-    KeyboardInterrupt.
-
-    Parameters
-    ----------
-    exc : BaseException
-        The exception caught.
-
-    Returns
-    -------
-    bool
-        True when ``exc`` or one of the exceptions it was raised from is a KeyboardInterrupt.
-    """
-    seen: BaseException | None = exc
-    for _ in range(16):  # a chain of causes is short; never loop on a cyclic one
-        if seen is None:
-            return False
-        if isinstance(seen, KeyboardInterrupt):
-            return True
-        seen = seen.__cause__ or seen.__context__
-    return False
 
 
 def interrupted(message: str) -> int:
