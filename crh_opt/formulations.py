@@ -90,7 +90,9 @@ class Formulation:
     min_step: float = 1e-6
     team: bool = False
     team_size: int = 2
-    team_step: float = 1.0
+    # 0.5 (was 1.0): replanning twice as often gains 0.3-0.7 % of mission reward on m2n1 to
+    # m10n50 (most on the worst missions, and with failures) for twice the P_k count.
+    team_step: float = 0.5
     team_passes: int = 50
     team_tolerance: float = 1e-6
     team_restarts: int = 24
