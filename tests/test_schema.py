@@ -5,8 +5,13 @@ scenario validates, and the invalid inputs the other tests use (the ``BAD`` tabl
 test_scenario.py, the misspellings of test_input_errors.py, and the mutation kinds of
 test_fuzz.py, enumerated here without hypothesis) are refused by both, except the kinds a JSON
 Schema cannot express, which are skipped by name with the reason (`NOT_EXPRESSIBLE`,
-`FUZZ_KINDS_NOT_EXPRESSIBLE`). The result and bound schemas must accept what ``crh-opt simulate``
-and ``crh-opt bound`` write, and refuse broken documents.
+`FUZZ_KINDS_NOT_EXPRESSIBLE`). The fields of the mission model (moving and vanishing targets,
+teams of b, vehicles that join, ``controller.target_motion``) get the same treatment: documents
+using every one of them pass both checks (`MODEL_VALID`), and each malformed value the reader
+refuses (`MODEL_BAD`) is refused by the schema too, except the cross-field checks skipped by
+name in `MODEL_NOT_EXPRESSIBLE`. The result and bound schemas must accept what ``crh-opt
+simulate`` and ``crh-opt bound`` write (a mission with every model feature included), and
+refuse broken documents.
 """
 
 from __future__ import annotations
@@ -18,15 +23,28 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
-from conftest import DATA, ROOT, SCENARIOS, CliRun, assert_clean_error, make_doc, target
+from conftest import (
+    DATA,
+    ROOT,
+    SCENARIOS,
+    CliRun,
+    assert_clean_error,
+    make_doc,
+    target,
+    vehicle,
+)
 from jsonschema import Draft202012Validator
 from test_fuzz import BASES, OUT_OF_RANGE, REQUIRED, WRONG_TYPES, _numeric_slots, _objects
 from test_input_errors import TOML
 from test_scenario import BAD, _set
 
 from crh_opt import ScenarioError, parse, simulate
+from crh_opt.controller import Decision
 from crh_opt.schemas import NAMES, load_schema, schema_text
+from crh_opt.simulator import run_mission
+from crh_opt.state import MissionState
 
 Cli = Callable[..., CliRun]
 FIG3 = str(SCENARIOS / "paper_fig3.json")
@@ -303,6 +321,195 @@ def test_fuzz_mutation_kinds_agree_with_the_reader(
     assert count > 0 and refused > 0.9 * count
 
 
+# -- the mission model's fields against the reader -----------------------------------------------
+
+
+def model_doc() -> dict[str, Any]:
+    """A scenario using every field of the mission model: a vehicle that joins (and fails
+    later), a target moving at a constant velocity that needs a team of 3, one that vanishes,
+    an emerging one that follows a waypoint path and vanishes later, the scenario's team size
+    and known target motion."""
+    doc = make_doc(
+        vehicles=[vehicle("v1", 0, 0), vehicle("v2", 0, 1.5, appears_at=2.0, fails_at=60.0),
+                  vehicle("v3", 0, -4)],
+        targets=[target("t1", 10, 0, team_size=3, motion={"velocity": [-0.3, 0.1]}),
+                 target("t2", 30, 30, disappears_at=6.0),
+                 target("t3", 4, 8, appears_at=1.0, disappears_at=80.0,
+                        motion={"path": [{"time": 3.0, "position": [6.0, 8.0]},
+                                         {"time": 8.0, "position": [6.0, 4.0]}]})],
+        team_size=2)
+    doc["controller"] = {"commit_range": 0.3, "formulation": "paper", "target_motion": "known"}
+    return doc
+
+
+def waypoint(time: Any, x: float = 1.0, y: float = 1.0) -> dict[str, Any]:
+    """One ``motion.path`` entry."""
+    return {"time": time, "position": [x, y]}
+
+
+# Edits of `model_doc` that both checks accept (boundaries of each new rule included).
+MODEL_VALID: list[tuple[str, Any]] = [
+    ("team_size", 3), ("team_size", 2.0), ("team_size", 7), ("targets.0.team_size", 4.0),
+    ("targets.0.team_size", 2), ("targets.1.team_size", 10),
+    ("controller.target_motion", "observed"),
+    ("vehicles.1.appears_at", 0), ("vehicles.1.fails_at", None), ("vehicles.1.fails_at", 2.5),
+    ("vehicles.0.appears_at", 5.0), ("vehicles.2.appears_at", 99.0),
+    ("targets.0.motion", {"velocity": [0, 0]}), ("targets.0.motion", {"velocity": [-3, 1e3]}),
+    ("targets.0.motion", {"path": [waypoint(1e-9)]}),
+    ("targets.0.motion", {"path": [waypoint(1), waypoint(2.5, -3, 4), waypoint(200)]}),
+    ("targets.2.motion", {"path": [waypoint(1.5)]}), ("targets.1.disappears_at", 1e-9),
+    ("targets.2.disappears_at", 1.5), ("targets.2.appears_at", 2.9),
+]
+
+
+@pytest.mark.parametrize(("where", "value"), MODEL_VALID,
+                         ids=[f"{w}={v!r}"[:40] for w, v in MODEL_VALID])
+def test_model_fields_valid_documents(where: str, value: Any,
+                                      validators: dict[str, Draft202012Validator]) -> None:
+    """Documents using the mission model's fields validate against the schema and load with
+    the reader; what `Scenario.to_dict` writes back for them validates too."""
+    doc = model_doc()
+    _set(doc, where, value)
+    doc = json.loads(json.dumps(doc))
+    assert errors(validators["scenario"], doc) == []
+    assert errors(validators["scenario"], parse(doc).to_dict()) == []
+
+
+def test_model_doc_uses_every_new_field(validators: dict[str, Draft202012Validator]) -> None:
+    """The base document sets every new field (so the valid cases cover them all), passes both
+    checks, and survives `Scenario.to_dict` with every field kept."""
+    doc = model_doc()
+    assert {"team_size"} <= set(doc) and doc["controller"]["target_motion"] == "known"
+    assert {"appears_at", "fails_at"} <= set(doc["vehicles"][1])
+    fields = {k for t in doc["targets"] for k in t} | {k for t in doc["targets"]
+                                                        for k in t.get("motion", {})}
+    assert {"motion", "velocity", "path", "disappears_at", "team_size"} <= fields
+    assert errors(validators["scenario"], doc) == []
+    written = parse(doc).to_dict()
+    assert errors(validators["scenario"], written) == []
+    assert written["targets"][0]["motion"] == {"velocity": [-0.3, 0.1]}
+    assert written["targets"][2]["motion"]["path"][1] == {"time": 8.0, "position": [6.0, 4.0]}
+    assert written["vehicles"][1]["appears_at"] == 2.0
+    assert written["controller"]["target_motion"] == "known"
+
+
+# (path into `model_doc`, new value, field the reader names, words of its error)
+MODEL_BAD: list[tuple[str, Any, str, str]] = [
+    ("targets.0.motion", {"velocity": [1, 2], "path": [waypoint(5)]}, "targets[0].motion",
+     "exactly one of velocity or path"),
+    ("targets.0.motion", {}, "targets[0].motion", "exactly one of velocity or path"),
+    ("targets.0.motion", None, "targets[0].motion", "must be an object"),
+    ("targets.0.motion", [], "targets[0].motion", "must be an object"),
+    ("targets.0.motion", {"speed": 1}, "targets[0].motion", "unknown field 'speed'"),
+    ("targets.0.motion", {"velocity": [1, 2], "spin": 1}, "targets[0].motion",
+     "unknown field 'spin'"),
+    ("targets.0.motion", {"velocity": [1]}, "targets[0].motion.velocity", "[x, y]"),
+    ("targets.0.motion", {"velocity": [1, "2"]}, "targets[0].motion.velocity[1]",
+     "must be a number"),
+    ("targets.0.motion", {"path": []}, "targets[0].motion.path", "at least one waypoint"),
+    ("targets.0.motion", {"path": {}}, "targets[0].motion.path", "must be a list"),
+    ("targets.0.motion", {"path": [5]}, "targets[0].motion.path[0]", "must be an object"),
+    ("targets.0.motion", {"path": [{"position": [1, 1]}]}, "targets[0].motion.path[0].time",
+     "is required but missing"),
+    ("targets.0.motion", {"path": [{"time": 5, "position": [1, 1], "speed": 2}]},
+     "targets[0].motion.path[0]", "unknown field 'speed'"),
+    ("targets.0.motion", {"path": [waypoint(-1)]}, "targets[0].motion.path[0].time", ">= 0"),
+    ("targets.0.motion", {"path": [waypoint(0)]}, "targets[0].motion.path[0].time",
+     "must be after appears_at 0"),
+    ("targets.0.motion", {"path": [{"time": 5, "position": [1]}]},
+     "targets[0].motion.path[0].position", "[x, y]"),
+    ("targets.2.motion", {"path": [waypoint(0.5)]}, "targets[2].motion.path[0].time",
+     "must be after appears_at 1"),
+    ("targets.0.motion", {"path": [waypoint(5), waypoint(4)]}, "targets[0].motion.path[1].time",
+     "after the previous waypoint's time"),
+    ("targets.0.motion", {"path": [waypoint(5), waypoint(5)]}, "targets[0].motion.path[1].time",
+     "after the previous waypoint's time"),
+    ("targets.0.disappears_at", 0.0, "targets[0].disappears_at", "must be after appears_at 0"),
+    ("targets.0.disappears_at", -1.0, "targets[0].disappears_at", ">= 0"),
+    ("targets.0.disappears_at", None, "targets[0].disappears_at", "must be a number"),
+    ("targets.2.disappears_at", 0.5, "targets[2].disappears_at", "must be after appears_at 1"),
+    ("targets.2.disappears_at", 1.0, "targets[2].disappears_at", "must be after appears_at 1"),
+    ("targets.0.team_size", 1, "targets[0].team_size", ">= 2"),
+    ("targets.0.team_size", 2.5, "targets[0].team_size", "whole number"),
+    ("targets.0.team_size", "3", "targets[0].team_size", "whole number"),
+    ("targets.0.team_size", True, "targets[0].team_size", "whole number"),
+    ("targets.0.team_size", None, "targets[0].team_size", "whole number"),
+    ("team_size", 1, "team_size", ">= 2"),
+    ("team_size", 0, "team_size", ">= 2"),
+    ("team_size", 3.5, "team_size", "whole number"),
+    ("team_size", "2", "team_size", "whole number"),
+    ("vehicles.0.appears_at", -1.0, "vehicles[0].appears_at", ">= 0"),
+    ("vehicles.0.appears_at", "soon", "vehicles[0].appears_at", "must be a number"),
+    ("vehicles.0.appears_at", None, "vehicles[0].appears_at", "must be a number"),
+    ("vehicles.1.fails_at", 1.0, "vehicles[1].fails_at", "must be after appears_at 2"),
+    ("vehicles.1.fails_at", 2.0, "vehicles[1].fails_at", "must be after appears_at 2"),
+    ("controller.target_motion", "psychic", "controller.target_motion",
+     "must be 'observed' or 'known'"),
+    ("controller.target_motion", "Known", "controller.target_motion",
+     "must be 'observed' or 'known'"),
+    ("controller.target_motion", "", "controller.target_motion", "must not be empty"),
+    ("controller.target_motion", 1, "controller.target_motion", "must be a string"),
+]
+# MODEL_BAD entries the reader refuses by comparing two fields, which a JSON Schema cannot do
+# (it checks one value at a time against fixed bounds). The single-value cases of the same rules
+# are expressible and not listed: a waypoint time or disappears_at of 0 is never after
+# appears_at >= 0, so the schema's exclusiveMinimum 0 refuses them.
+MODEL_NOT_EXPRESSIBLE: dict[tuple[str, str], str] = {
+    ("targets.2.motion", repr({"path": [waypoint(0.5)]})):
+        "cross-field: a waypoint's time after the target's appears_at",
+    ("targets.0.motion", repr({"path": [waypoint(5), waypoint(4)]})):
+        "cross-item: waypoint times increasing",
+    ("targets.0.motion", repr({"path": [waypoint(5), waypoint(5)]})):
+        "cross-item: waypoint times strictly increasing",
+    ("targets.2.disappears_at", "0.5"): "cross-field: disappears_at after appears_at",
+    ("targets.2.disappears_at", "1.0"): "cross-field: disappears_at strictly after appears_at",
+    ("vehicles.1.fails_at", "1.0"): "cross-field: a joining vehicle's fails_at after its "
+                                    "appears_at",
+    ("vehicles.1.fails_at", "2.0"): "cross-field: a joining vehicle's fails_at strictly after "
+                                    "its appears_at",
+}
+
+
+@pytest.mark.parametrize(
+    ("where", "value", "field", "words"),
+    [pytest.param(w, v, f, m, id=f"{w}={v!r}"[:48],
+                  marks=[pytest.mark.skip(reason=MODEL_NOT_EXPRESSIBLE[(w, repr(v))])]
+                  if (w, repr(v)) in MODEL_NOT_EXPRESSIBLE else [])
+     for w, v, f, m in MODEL_BAD])
+def test_model_fields_invalid_documents(where: str, value: Any, field: str, words: str,
+                                        validators: dict[str, Draft202012Validator]) -> None:
+    """Each malformed mission-model field is refused by the reader with its error (the field
+    path and the words) and by the schema."""
+    doc = model_doc()
+    _set(doc, where, value)
+    doc = json.loads(json.dumps(doc))
+    with pytest.raises(ScenarioError) as err:
+        parse(doc)
+    assert field in str(err.value) and words in str(err.value), str(err.value)
+    assert errors(validators["scenario"], doc), f"schema accepts {where} = {value!r}"
+
+
+def test_model_skip_list_names_real_cases() -> None:
+    """Each MODEL_NOT_EXPRESSIBLE key is an entry of MODEL_BAD, and the reader refuses it for
+    the cross-field reason named (ordering words: "after")."""
+    cases = {(w, repr(v)): m for w, v, _, m in MODEL_BAD}
+    assert set(MODEL_NOT_EXPRESSIBLE) <= set(cases)
+    assert all("after" in cases[key] for key in MODEL_NOT_EXPRESSIBLE)
+
+
+def test_model_cross_field_cases_pass_the_schema(
+        validators: dict[str, Draft202012Validator]) -> None:
+    """The skipped cases really are beyond the schema: it accepts each (so the skip hides no
+    structural gap); only the reader refuses them."""
+    for w, v, _, _ in MODEL_BAD:
+        if (w, repr(v)) not in MODEL_NOT_EXPRESSIBLE:
+            continue
+        doc = model_doc()
+        _set(doc, w, copy.deepcopy(v))
+        assert not accepted(doc)
+        assert errors(validators["scenario"], doc) == [], (w, v)
+
+
 # -- result and bound schemas against what the commands write ----------------------------------
 
 
@@ -350,6 +557,88 @@ def test_result_schema_refuses_broken_results(cli: Cli, tmp_path: Path,
         doc = copy.deepcopy(good)
         brk(doc)
         assert errors(validators["result"], doc), f"break {k} accepted"
+
+
+class _StopAfter:
+    """A policy that holds heading 0 and raises KeyboardInterrupt at its ``calls``-th decision
+    (what Ctrl-C during a run does)."""
+
+    name = "stop"
+
+    def __init__(self, calls: int, vehicles: int) -> None:
+        self.left = calls
+        self.vehicles = vehicles
+
+    def decide(self, state: MissionState) -> Decision:
+        """Heading 0 for everyone, or the interrupt."""
+        self.left -= 1
+        if self.left < 0:
+            raise KeyboardInterrupt
+        return Decision(headings=np.zeros(self.vehicles), duration=1.0)
+
+
+def model_mission() -> dict[str, Any]:
+    """A mission with a vehicle that joins, two moving targets (velocity; path), one that
+    vanishes unvisited, and a target that needs a team of three."""
+    return make_doc(
+        vehicles=[vehicle("v1", 0, 0), vehicle("v2", 0, 3), vehicle("v3", 0, -3, appears_at=2.0)],
+        targets=[target("t1", 10, 0, motion={"velocity": [-0.3, 0.2]}, team_size=3),
+                 target("t2", 30, 30, disappears_at=6.0),
+                 target("t3", 4, 8, appears_at=1.0,
+                        motion={"path": [{"time": 3.0, "position": [6.0, 8.0]},
+                                         {"time": 8.0, "position": [6.0, 4.0]}]})])
+
+
+def test_result_with_every_model_feature_validates(
+        validators: dict[str, Draft202012Validator]) -> None:
+    """A simulated mission with moving targets, a vanished target, a joining vehicle and a
+    b = 3 capture writes joins, vanished, trajectory.targets and a capture's team, and its
+    document validates, with and without timing and sampled."""
+    res = simulate(parse(model_mission()))
+    doc = res.to_dict()
+    assert doc["joins"] == {"v3": 2.0} and doc["vanished"] == {"t2": 6.0}
+    assert len(doc["trajectory"]["targets"]) == len(doc["trajectory"]["times"])
+    assert any(c.get("team") == ["v1", "v2", "v3"] for c in doc["captures"])
+    assert {c["target"] for c in doc["captures"]} == {"t1", "t3"}
+    assert any(p is None for row in doc["trajectory"]["positions"] for p in row)
+    assert errors(validators["result"], doc) == []
+    assert errors(validators["result"], json.loads(res.to_json(timing=False))) == []
+    sampled = simulate(parse(model_mission()), sample=True, seed=4).to_dict()
+    assert errors(validators["result"], sampled) == []
+
+
+def test_interrupted_result_validates(validators: dict[str, Draft202012Validator]) -> None:
+    """A run stopped by Ctrl-C is written with end_reason ``interrupted``, which the schema
+    knows."""
+    sc = parse(model_mission())
+    res = run_mission(sc, _StopAfter(3, len(sc.vehicles)))
+    assert res.end_reason == "interrupted" and len(res.steps) == 3
+    assert errors(validators["result"], res.to_dict()) == []
+
+
+def test_result_schema_refuses_broken_model_fields(
+        validators: dict[str, Draft202012Validator]) -> None:
+    """Malformed joins, vanished, target tracks and teams are refused."""
+    good = simulate(parse(model_mission())).to_dict(timing=False)
+    assert errors(validators["result"], good) == []
+    k = next(i for i, c in enumerate(good["captures"]) if "team" in c)
+    breaks: list[Callable[[dict[str, Any]], Any]] = [
+        lambda d: d["joins"].update(v3=-1.0),
+        lambda d: d["joins"].update(v3="soon"),
+        lambda d: d.update(joins=[]),
+        lambda d: d["vanished"].update(t2=None),
+        lambda d: d["trajectory"]["targets"][0].append([1.0]),
+        lambda d: d["trajectory"]["targets"][0].__setitem__(0, None),
+        lambda d: d["trajectory"].update(targets={}),
+        lambda d: d["captures"][k].update(team=["v1", "v2"]),  # a pair writes no team
+        lambda d: d["captures"][k].update(team=["v1", "v1", "v2"]),
+        lambda d: d["captures"][k].update(team="v1,v2,v3"),
+        lambda d: d["captures"][k].update(helpers=["v2"]),
+    ]
+    for n, brk in enumerate(breaks):
+        doc = copy.deepcopy(good)
+        brk(doc)
+        assert errors(validators["result"], doc), f"break {n} accepted"
 
 
 def bound_doc(cli: Cli, *args: str) -> dict[str, Any]:
