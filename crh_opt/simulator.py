@@ -294,9 +294,9 @@ class _Mission:
             elif self.fail_times[i] > 0.0 and self.sc.vehicle_ids[i] not in self.failures:
                 self.failures[self.sc.vehicle_ids[i]] = float(self.fail_times[i])
         self.appeared |= self.appear_times <= t
-        for j in np.flatnonzero(self.active & (self.vanish_times <= t)):
-            self.gone[j] = True
-            self.vanished[self.sc.target_ids[j]] = float(self.vanish_times[j])
+        for k in np.flatnonzero(self.active & (self.vanish_times <= t)):
+            self.gone[k] = True
+            self.vanished[self.sc.target_ids[k]] = float(self.vanish_times[k])
         if not self.alive.any():
             return
         inside: dict[int, set[int]] = {}

@@ -198,7 +198,8 @@ def team_arrays(
             p_min=targets.p_min,
             decay=targets.decay,
             single_p_min=targets.single_p_min,
-            need=np.full(np.asarray(targets.r_max).size, 2) if need is None else need,
+            need=(np.full(np.asarray(targets.r_max).size, 2) if need is None
+                  else np.asarray(need, dtype=np.int64)),
         )
     )
 
