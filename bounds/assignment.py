@@ -16,6 +16,9 @@ Solved exactly by OR-Tools' ``SimpleLinearSumAssignment`` (min-cost perfect matc
 integer costs). The weights are scaled and rounded *up* to integers (``ceil(c * s)``), so the
 integer optimum divided by ``s`` is at least the real optimum: rounding can only loosen the bound
 (by at most N / s, about 1e-10 relative here), never invalidate it.
+
+Teams of b > 2 (`bounds.model`): the argument is unchanged, with ``T_k`` and ``F_j`` of the team
+model (`bounds.relaxation`). Moving targets are refused (status ``unsupported``, no bound).
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from bounds.feasible import shared_feasible
 from bounds.model import StepModel
 from bounds.options import AssignmentOptions
 from bounds.relaxation import position_times, value_ceiling
-from bounds.result import BoundResult, with_model_status
+from bounds.result import BoundResult, unsupported_status, with_model_status
 from bounds.timebound import completion_time_lower_bound
 
 # Largest integer weight: OR-Tools scales costs by about N internally; stay far from int64 limits.
@@ -109,6 +112,9 @@ def assignment(model: StepModel, options: AssignmentOptions | None = None,
     shared = shared if shared is not None else {}
     started = time.perf_counter()
     n = model.num_targets
+    refused = unsupported_status(model)
+    if refused is not None:
+        return BoundResult("assignment", model, None, refused, time.perf_counter() - started, 0)
     if n == 0:
         return BoundResult("assignment", model, 0.0,
                            with_model_status("ok: no targets present at the start", model),

@@ -22,7 +22,11 @@ Pruning is exact (a relative slack of 1e-9 guards floating point), so it never c
 result; the tests check it against plain enumeration (``prune=False``).
 
 Emerging targets (``appears_at > 0``) are not in the paper's bound and not in this one; the status
-names them. Both searches share a work budget, ``max_nodes`` generated nodes: one that cannot
+names them. Models it cannot search are refused with status ``unsupported`` and no bound: moving
+targets, and targets needing teams of b > 2 vehicles (the search enumerates (lead, helper) pairs;
+the relaxations bound teams, `bounds.relaxation`).
+
+Both searches share a work budget, ``max_nodes`` generated nodes: one that cannot
 finish within it stops (status ``node_limit``) at the same point on every run, and its result is
 null rather than a guess. An opt-in wall-clock ``time_limit`` can stop them too; the status then
 starts ``time_limit`` and says the result is not reproducible.
@@ -39,7 +43,7 @@ import numpy as np
 from bounds.feasible import shared_feasible
 from bounds.model import StepModel
 from bounds.options import ExhaustiveOptions
-from bounds.result import BoundResult, with_model_status
+from bounds.result import BoundResult, unsupported_status, with_model_status
 from bounds.timebound import completion_time_lower_bound
 
 CHECK_EVERY = 256
@@ -123,6 +127,12 @@ def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
     log_count = sequence_count_log10(n, m)
     info: dict[str, Any] = {"jit_s": jit_s, "prune": opts.prune,
                             "unpruned_sequences_log10": log_count}
+    refused = unsupported_status(model, teams=False)
+    if refused is not None:
+        # The completion-time bound holds for teams of b (`bounds.timebound`), not for moving
+        # targets.
+        return BoundResult("exhaustive", model, None, refused, time.perf_counter() - started, 0,
+                           time_lower_bound=None if model.unsupported else time_lb, info=info)
     if n == 0:
         return BoundResult("exhaustive", model, 0.0,
                            with_model_status("ok: no targets present at the start", model),

@@ -37,6 +37,10 @@ The reported bound is not the solver's primal objective but a *safe dual bound*:
 solver's multipliers ``y >= 0`` of ``A z <= b`` (clipped at 0) and the box ``0 <= z <= u``,
 weak duality gives ``c z <= y b + sum_i max(0, (c - A^T y)_i) u_i`` for every feasible z, whatever
 the solver's tolerances. It is at least the LP optimum and usually equal to it to ~1e-9.
+
+Teams of b > 2 (`bounds.model`): every row above holds for the team model with its ``E_j``,
+``T_k``, ``P_jj'`` and ``F_j`` (`bounds.relaxation`), so the LP bounds it too. Moving targets are
+refused (status ``unsupported``, no bound).
 """
 
 from __future__ import annotations
@@ -55,7 +59,7 @@ from bounds.feasible import shared_feasible
 from bounds.model import StepModel
 from bounds.options import LPOptions
 from bounds.relaxation import pair_time_matrix, position_times, value_ceiling
-from bounds.result import BoundResult, with_model_status
+from bounds.result import BoundResult, unsupported_status, with_model_status
 from bounds.timebound import completion_time_lower_bound
 
 
@@ -225,6 +229,9 @@ def lp(model: StepModel, options: LPOptions | None = None,
     shared = shared if shared is not None else {}
     started = time.perf_counter()
     n = model.num_targets
+    refused = unsupported_status(model)
+    if refused is not None:
+        return BoundResult("lp", model, None, refused, time.perf_counter() - started, 0)
     if n == 0:
         return BoundResult("lp", model, 0.0,
                            with_model_status("ok: no targets present at the start", model),

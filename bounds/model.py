@@ -32,6 +32,40 @@ What the model leaves out
 - The capture is timed at the lead's arrival at ``y_j`` (the paper's (8)-(9)), not on entering the
   disk of radius ``s_j``.
 - ``mission_time`` does not cut the sequence: as in the paper, every target is visited.
+
+Teams of b (targets needing ``b_j > 2`` vehicles)
+------------------------------------------------
+A target with team size ``b_j`` (`crh_opt.scenario.Scenario.team_sizes`) is visited by a lead
+``a`` and a set ``H`` of ``b_j - 1`` helpers, chosen freely by the sequence (the simulator takes
+the ``b_j - 1`` alive vehicles nearest by travel time: one of the model's choices, so the model
+is a superset of it). The lead flies to ``y_j`` as above; *every* helper flies towards ``y_j``
+over the same time, stopping on it; the others hold. With ``f`` the helper farthest from ``y_j``
+at ``tau`` (the first of equals in the order given), the visit collects
+``R_j(tau) * p_step(h_f)`` with the parameters of the pair ``(a, f)``: ``p_max`` only if every
+helper is within ``d*`` of the pair that sets p (as the simulator takes p from the farthest
+helper). A target with ``b_j > M`` is visited by its lead alone and collects
+``R_j(tau) * single_p_min_j``, the simulator's p with fewer than ``b_j`` vehicles. With every
+``b_j = 2`` this is the pair model above, bit for bit. During a visit at most ``c`` vehicles move,
+``c = max(2, max{b_j : b_j <= M})``; `StepModel.pair_speed` is then the sum of the ``c`` largest
+speeds, which is what keeps the relaxations' travel arguments valid (`bounds.relaxation`). The
+exhaustive search enumerates pairs only, so it refuses such models (status ``unsupported``);
+the relaxations (``assignment``, ``lp``) bound them.
+
+Mission features and what each method reports
+---------------------------------------------
+- *Moving targets* (``motion``) are not modelled: the model visits fixed points, and no argument
+  above covers a point that moves. A model of the scenario with a moving target is marked
+  `StepModel.unsupported` and every method returns ``bound = None`` with status
+  ``unsupported: moving targets ...``. (A caller that poses the targets at fixed points, as the
+  assignment policy does with ``target_positions``, gets an ordinary model.)
+- *Vanishing targets* (``disappears_at``) are relaxed: the model counts a visit after the
+  disappearance as if the target were still there. That only adds value to a sequence, so every
+  bound of the relaxed model bounds the model with disappearances; the status says
+  ``ignores disappearances ...`` (`StepModel.relaxed`).
+- *Joining vehicles* (``appears_at > t0``) are in the model from ``t0`` at their joining point.
+  A sequence that uses a vehicle only after it joins is one of the model's sequences (the others
+  hold), so the optimum can only grow: the bound stays valid, and the status says
+  ``counts joining vehicles from t = t0 ...``.
 """
 
 from __future__ import annotations
@@ -143,6 +177,10 @@ class Visit:
         R_j(tau), equation (2).
     reward : float
         What the visit collects: ``reward_at_time * probability``.
+    helpers : tuple of int
+        Every helper of a team visit (``b_j > 2``; ``helper`` is the farthest of them, whose
+        distance sets p); empty for a pair visit and for a lone lead (``b_j > M``, ``helper``
+        -1 and ``helper_distance`` inf).
     """
 
     target: int
@@ -153,6 +191,7 @@ class Visit:
     probability: float
     reward_at_time: float
     reward: float
+    helpers: tuple[int, ...] = ()
 
     def to_dict(self, model: StepModel) -> dict[str, Any]:
         """JSON-ready dict naming targets and vehicles by their scenario ids.
@@ -171,7 +210,7 @@ class Visit:
         return {
             "target": model.target_ids[self.target],
             "lead": model.vehicle_ids[self.lead],
-            "helper": model.vehicle_ids[self.helper],
+            "helper": model.vehicle_ids[self.helper] if self.helper >= 0 else None,
             "time": self.time,
             "helper_distance": self.helper_distance,
             "probability": self.probability,
@@ -206,6 +245,16 @@ class StepModel:
         Scenario targets left out because they appear after t0.
     notes : tuple of str
         What else the model ignores for this scenario (vehicle failures), one sentence each.
+    team_sizes : numpy.ndarray or None
+        b_j per target, int (N,); None means 2 for every target (the pair model).
+    single_p_min : numpy.ndarray or None
+        p of a visit by a lone lead (``b_j > M``), (N,); needed only with ``team_sizes``.
+    relaxed : tuple of str
+        Mission features the model relaxes (bounds stay valid, looser), each a short phrase the
+        result statuses carry (module docstring).
+    unsupported : tuple of str
+        Mission features the model cannot represent: every bound method refuses such a model
+        (status ``unsupported``).
     """
 
     start_time: float
@@ -223,6 +272,38 @@ class StepModel:
     target_ids: tuple[str, ...]
     excluded_targets: tuple[str, ...] = ()
     notes: tuple[str, ...] = ()
+    team_sizes: np.ndarray | None = None
+    single_p_min: np.ndarray | None = None
+    relaxed: tuple[str, ...] = ()
+    unsupported: tuple[str, ...] = ()
+
+    def team_size(self, target: int) -> int:
+        """b_j of one target (2 in the pair model).
+
+        Parameters
+        ----------
+        target : int
+            Target index j.
+
+        Returns
+        -------
+        int
+            Vehicles its capture needs.
+        """
+        return 2 if self.team_sizes is None else int(self.team_sizes[target])
+
+    @property
+    def needs_teams(self) -> bool:
+        """Whether some target needs more than two vehicles (the model is not the pair model)."""
+        return self.team_sizes is not None and bool(np.any(self.team_sizes > 2))
+
+    @cached_property
+    def movers(self) -> int:
+        """c: the most vehicles that move during one visit (2 in the pair model)."""
+        if self.team_sizes is None:
+            return 2
+        served = [int(b) for b in self.team_sizes if b <= self.num_vehicles]
+        return max([2, *served])
 
     @property
     def num_targets(self) -> int:
@@ -243,12 +324,12 @@ class StepModel:
 
     @cached_property
     def pair_speed(self) -> float:
-        """W = sum of the two largest speeds.
+        """W = sum of the two largest speeds (of the `movers` largest with teams of b > 2).
 
-        The most total distance one visit's pair covers per unit time (only the lead and the
-        helper move during a visit).
+        The most total distance one visit's vehicles cover per unit time (only the lead and the
+        helper, or the lead and its helpers, move during a visit).
         """
-        top = np.sort(self.speeds)[::-1][:2]
+        top = np.sort(self.speeds)[::-1][:self.movers]
         return float(top.sum())
 
     @cached_property
@@ -292,14 +373,19 @@ class StepModel:
 
     @cached_property
     def probability_ceiling(self) -> np.ndarray:
-        """Max over pairs of p_max[j, a, b] (a != b), shape (N,)."""
+        """Max over pairs of p_max[j, a, b] (a != b), shape (N,) (single p_min for b_j > M)."""
         if self.num_targets == 0:
             return np.zeros(0)
         a, b = self.pairs[:, 0], self.pairs[:, 1]
-        return np.asarray(self.p_max[:, a, b].max(axis=1), dtype=float)
+        out = np.asarray(self.p_max[:, a, b].max(axis=1), dtype=float)
+        if self.team_sizes is not None and self.single_p_min is not None:
+            lone = self.team_sizes > self.num_vehicles
+            out = np.where(lone, self.single_p_min, out)
+        return out
 
     def visit(
-        self, positions: np.ndarray, time: float, target: int, lead: int, helper: int
+        self, positions: np.ndarray, time: float, target: int, lead: int,
+        helper: int | Sequence[int],
     ) -> tuple[Visit, np.ndarray]:
         """Score one visit from ``positions`` at ``time`` and return the positions it leaves.
 
@@ -313,14 +399,20 @@ class StepModel:
             Target index j.
         lead : int
             Lead vehicle a.
-        helper : int
-            Helper vehicle b (``!= lead``).
+        helper : int or sequence of int
+            Helper vehicle b (``!= lead``); for a target needing ``b_j > 2`` vehicles, its
+            ``b_j - 1`` distinct helpers (none when ``b_j > M``: the lead goes alone).
 
         Returns
         -------
         tuple
             The `Visit` and the positions at its capture instant, shape (M, 2).
         """
+        if self.team_size(target) > 2:
+            return self._team_visit(positions, time, target, lead,
+                                    tuple(int(h) for h in np.atleast_1d(helper)))
+        if not isinstance(helper, (int, np.integer)):
+            (helper,) = helper
         if lead == helper:
             raise ValueError("lead and helper must be different vehicles")
         y = self.target_positions[target]
@@ -345,13 +437,50 @@ class StepModel:
                          self.beta[target]))
         return Visit(target, lead, helper, tau, h, p, r, r * p), pos
 
-    def replay(self, sequence: Sequence[tuple[int, int, int]]) -> list[Visit]:
+    def _team_visit(self, positions: np.ndarray, time: float, target: int, lead: int,
+                    helpers: tuple[int, ...]) -> tuple[Visit, np.ndarray]:
+        """A visit of a target needing b_j > 2 vehicles (module docstring, *Teams of b*)."""
+        b = self.team_size(target)
+        want = b - 1 if b <= self.num_vehicles else 0
+        if len(helpers) != want or len(set(helpers)) != want or lead in helpers:
+            raise ValueError(f"target {target} needs {want} distinct helpers other than the "
+                             f"lead, got {helpers}")
+        y = self.target_positions[target]
+        pos = np.array(positions, dtype=float)
+        flight = _dist(pos[lead], y) / self.speeds[lead]
+        tau = time + flight
+        far, h_far = -1, -math.inf
+        for i in helpers:
+            d_i = _dist(pos[i], y)
+            travel = self.speeds[i] * flight
+            if d_i > travel:
+                h = d_i - travel
+                pos[i] = pos[i] + (y - pos[i]) * (travel / d_i)
+            else:
+                h = 0.0
+                pos[i] = y
+            if h > h_far:  # the first of equals sets p, as in the simulator
+                far, h_far = i, h
+        pos[lead] = y
+        r = float(reward(tau, self.r_max[target], self.deadline[target], self.alpha[target],
+                         self.beta[target]))
+        if far < 0:
+            single = self.single_p_min
+            p = 0.0 if single is None else float(single[target])
+            return Visit(target, lead, -1, tau, math.inf, p, r, r * p), pos
+        p = float(step_probability(h_far, self.d_star[target, lead, far],
+                                   self.p_max[target, lead, far],
+                                   self.p_min[target, lead, far]))
+        return Visit(target, lead, far, tau, h_far, p, r, r * p, helpers), pos
+
+    def replay(self, sequence: Sequence[tuple[int, int, int | Sequence[int]]]) -> list[Visit]:
         """Score a sequence of (target, lead, helper) visits from the start state.
 
         Parameters
         ----------
-        sequence : sequence of (int, int, int)
-            The visits, in order. Need not cover every target (a partial sequence).
+        sequence : sequence of (int, int, int or sequence of int)
+            The visits, in order. Need not cover every target (a partial sequence). For a
+            target needing b_j > 2 vehicles the third entry is the tuple of its helpers.
 
         Returns
         -------
@@ -362,7 +491,8 @@ class StepModel:
         t = self.start_time
         out = []
         for j, a, b in sequence:
-            v, pos = self.visit(pos, t, int(j), int(a), int(b))
+            helper = int(b) if isinstance(b, (int, np.integer)) else tuple(int(h) for h in b)
+            v, pos = self.visit(pos, t, int(j), int(a), helper)
             t = v.time
             out.append(v)
         return out
@@ -375,7 +505,15 @@ class StepModel:
         KernelArrays
             Positions, speeds, start time, targets, reward and capture parameters, pairs,
             target distances and W.
+
+        Raises
+        ------
+        ValueError
+            For a model with teams of b > 2: the kernels score pairs only.
         """
+        if self.needs_teams:
+            raise ValueError("the compiled kernels score (lead, helper) pairs only; this model "
+                             "has targets needing more than 2 vehicles")
         f = np.ascontiguousarray
         return KernelArrays(
             positions=f(self.vehicle_positions, dtype=np.float64),
@@ -424,7 +562,9 @@ def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def step_model(scenario: Scenario, time: float = 0.0, positions: Any = None,
-               targets: Sequence[int] | np.ndarray | None = None) -> StepModel:
+               targets: Sequence[int] | np.ndarray | None = None,
+               vehicles: Sequence[int] | np.ndarray | None = None,
+               target_positions: Any = None) -> StepModel:
     """Build the step model of a scenario (default: the paper's, from t = 0).
 
     Parameters
@@ -433,13 +573,22 @@ def step_model(scenario: Scenario, time: float = 0.0, positions: Any = None,
         The mission.
     time : float
         Start instant t0 (default 0). Vehicles alive at t0 (``fails_at`` unset or > t0) are the
-        model's vehicles; later failures are ignored (noted).
+        model's vehicles; later failures are ignored (noted), and vehicles joining after t0 are
+        counted from t0 at their joining point (a relaxation, in the status).
     positions : array_like, optional
         Positions of *all* the scenario's vehicles at t0, shape (M, 2); default their initial
         positions.
     targets : sequence of int or numpy.ndarray, optional
         Scenario indices of the targets to include; default every target with
         ``appears_at <= t0``. Targets appearing later are excluded (noted).
+    vehicles : sequence of int or numpy.ndarray, optional
+        Scenario indices of the vehicles to include (e.g. those in the mission at t0); default
+        every vehicle not failed by t0.
+    target_positions : array_like, optional
+        Where to pose the model's targets, shape (len(targets), 2): a snapshot of moving
+        targets (observed or predicted) that the caller wants bounded as fixed points. Default
+        the scenario's positions; a scenario target that moves then makes the model
+        `StepModel.unsupported`.
 
     Returns
     -------
@@ -463,7 +612,12 @@ def step_model(scenario: Scenario, time: float = 0.0, positions: Any = None,
             raise ScenarioError("targets", "target index out of range")
     excluded = tuple(scenario.target_ids[k] for k in np.flatnonzero(appears > t0))
     fail = scenario.fail_times
-    vi = np.flatnonzero(fail > t0)
+    if vehicles is None:
+        vi = np.flatnonzero(fail > t0)
+    else:
+        vi = np.asarray(list(vehicles), dtype=np.int64)
+        if vi.size and (vi.min() < 0 or vi.max() >= len(scenario.vehicles)):
+            raise ScenarioError("vehicles", "vehicle index out of range")
     if vi.size < 2:
         raise ScenarioError(
             "vehicles",
@@ -480,8 +634,30 @@ def step_model(scenario: Scenario, time: float = 0.0, positions: Any = None,
     pos = scenario.vehicle_positions if positions is None else np.asarray(positions, dtype=float)
     if pos.shape != (len(scenario.vehicles), 2) or not np.all(np.isfinite(pos)):
         raise ScenarioError("positions", f"must be finite, shape ({len(scenario.vehicles)}, 2)")
+    if target_positions is None:
+        ypos = np.array(scenario.target_positions[tj], dtype=float).reshape(-1, 2)
+    else:
+        ypos = np.array(target_positions, dtype=float).reshape(-1, 2)
+        if ypos.shape != (tj.size, 2) or not np.all(np.isfinite(ypos)):
+            raise ScenarioError("target_positions", f"must be finite, shape ({tj.size}, 2)")
     cap = scenario.capture_table
     sub = np.ix_(tj, vi, vi)
+
+    def ids(names: Any) -> str:
+        return ", ".join(names)
+
+    unsupported: list[str] = []
+    relaxed: list[str] = []
+    moving = [scenario.target_ids[k] for k in tj if scenario.targets[k].motion is not None]
+    if moving and target_positions is None:
+        unsupported.append(f"moving targets {ids(moving)} (the step model visits fixed points)")
+    vanish = [scenario.target_ids[k] for k in tj if math.isfinite(scenario.vanish_times[k])]
+    if vanish:
+        relaxed.append(f"ignores disappearances of {ids(vanish)} (a looser bound)")
+    joining = [scenario.vehicle_ids[i] for i in vi if scenario.join_times[i] > t0]
+    if joining:
+        relaxed.append(f"counts joining vehicles {ids(joining)} from t = {t0:g} (a looser bound)")
+    b = np.array(scenario.team_sizes[tj], dtype=np.int64)
 
     def tarr(name: str) -> np.ndarray:
         return np.array(scenario.target_array(name)[tj], dtype=float)
@@ -490,7 +666,7 @@ def step_model(scenario: Scenario, time: float = 0.0, positions: Any = None,
         start_time=t0,
         vehicle_positions=np.array(pos[vi], dtype=float),
         speeds=np.array(scenario.speeds[vi], dtype=float),
-        target_positions=np.array(scenario.target_positions[tj], dtype=float).reshape(-1, 2),
+        target_positions=ypos,
         r_max=tarr("reward"),
         deadline=tarr("deadline"),
         alpha=tarr("alpha"),
@@ -502,4 +678,8 @@ def step_model(scenario: Scenario, time: float = 0.0, positions: Any = None,
         target_ids=tuple(scenario.target_ids[k] for k in tj),
         excluded_targets=excluded if targets is None else (),
         notes=tuple(notes),
+        team_sizes=b if bool(np.any(b != 2)) else None,
+        single_p_min=np.array(cap.single_p_min[tj], dtype=float),
+        relaxed=tuple(relaxed),
+        unsupported=tuple(unsupported),
     )

@@ -17,8 +17,9 @@ from crh_opt.plugins import BoundSpec
 if TYPE_CHECKING:
     from bounds.result import BoundResult
 
-STEP_MODEL = ("step model: p = p_max if the helper is within d* at the lead's arrival at y_j, "
-              "else p_min; targets present at t = 0, no failures")
+STEP_MODEL = ("step model: p = p_max if the helper (every helper of a team of b) is within d* "
+              "at the lead's arrival at y_j, else p_min; targets present at t = 0, no failures; "
+              "moving targets unsupported")
 
 EXHAUSTIVE = BoundSpec(ExhaustiveOptions, "bounds.registry:exhaustive",
                        "the paper's exhaustive search, exact (branch and bound)", STEP_MODEL)

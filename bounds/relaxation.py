@@ -40,6 +40,20 @@ Value ceiling ``F_j(T)`` (most target j can collect if visited at some ``tau >= 
     non-increasing in T and constant for ``T <= E_j``.
 
 If target j is the k-th visit of a sequence, it collects at most ``F_j(T_k)``.
+
+Teams of b > 2 (the team model of `bounds.model`)
+    Every argument above holds with ``W`` the sum of the ``c`` largest speeds, ``c`` the most
+    vehicles that move during one visit (`bounds.model.StepModel.movers`):
+    ``E_j`` and the pair times only use the leads' own flights (a vehicle is never farther than
+    ``V (t - t0)`` from its start, whatever it did as a helper); the tree arguments (ii)-(iv)
+    bound the total distance flown by time T, and during a visit the lead and its ``b_j - 1``
+    helpers move, at most ``c`` vehicles, so that total is at most ``W (T - t0)``. For the value
+    ceiling, a visit of j by lead a with helpers H collects ``p_max_jaf`` only if its farthest
+    helper f is within ``d*_jaf``, so ``tau > B_af`` for the pair (a, f), and ``p_min_jaf``
+    otherwise: both are terms of the maximum over ordered pairs, so ``F_j`` bounds it. A target
+    with ``b_j > M`` is visited by its lead alone for ``single_p_min_j R_j(tau)``,
+    ``tau >= E_j``, so for it ``F_j(T) = single_p_min_j R_j(max(T, E_j))``. Hence the
+    assignment and LP relaxations bound the team model unchanged.
 """
 
 from __future__ import annotations
@@ -166,4 +180,11 @@ def value_ceiling(model: StepModel, times: np.ndarray) -> np.ndarray:
         v1 = pmax[:, q, None] * reward(s1, *rj)
         v0 = pmin[:, q, None] * reward(s0, *rj)
         np.maximum(out, np.maximum(v1, v0), out=out)
+    if model.team_sizes is not None and model.single_p_min is not None:
+        # Targets needing more vehicles than the model has: the lead alone, single p_min.
+        lone = np.flatnonzero(model.team_sizes > model.num_vehicles)
+        if lone.size:
+            at = np.maximum(times[None, :], model.earliest_arrival[lone, None])
+            out[lone] = model.single_p_min[lone, None] * reward(
+                at, *(x[lone] for x in rj))
     return out

@@ -7,10 +7,17 @@
   (``bound`` when the reward search stopped, ``min_completion_time`` when the time search did);
 - ``too_large``: the method refuses the instance up front (e.g. too many targets for exhaustive
   search), so nothing hangs;
-- ``failed``: the solver behind a relaxation did not return an optimum.
+- ``failed``: the solver behind a relaxation did not return an optimum;
+- ``unsupported``: the mission has a feature the method cannot model (moving targets, for every
+  method; targets needing teams of b > 2 vehicles, for the exhaustive search). ``bound`` is
+  None: no number is given that might not be a bound. The detail names the feature and the
+  targets (``unsupported: moving targets t1 (the step model visits fixed points)``).
 
 Targets that appear after t = 0 are never in the model; when there are any, ``status`` says so
-(``ok: excludes emerging targets t7, t8``) and they are listed in ``excluded_targets``.
+(``ok: excludes emerging targets t7, t8``) and they are listed in ``excluded_targets``. Features
+the model relaxes (the bound stays valid but looser: vanishing targets, vehicles that join
+later) are named the same way (``ok: ignores disappearances of t3 (a looser bound)``); see
+`bounds.model`.
 """
 
 from __future__ import annotations
@@ -179,7 +186,36 @@ def with_model_status(status: str, model: StepModel) -> str:
     str
         The status naming excluded emerging targets, if any.
     """
-    if not model.excluded_targets:
-        return status
-    note = f"excludes emerging targets {', '.join(model.excluded_targets)}"
-    return f"{status}; {note}" if ":" in status else f"{status}: {note}"
+    notes = list(model.relaxed)
+    if model.excluded_targets:
+        notes.insert(0, f"excludes emerging targets {', '.join(model.excluded_targets)}")
+    for note in notes:
+        status = f"{status}; {note}" if ":" in status else f"{status}: {note}"
+    return status
+
+
+def unsupported_status(model: StepModel, teams: bool = True) -> str | None:
+    """The ``unsupported`` status of a method on ``model``, or None if it can bound it.
+
+    Parameters
+    ----------
+    model : StepModel
+        The model.
+    teams : bool
+        Whether the method bounds targets that need teams of b > 2 vehicles.
+
+    Returns
+    -------
+    str or None
+        ``unsupported: ...`` naming every feature it cannot model, or None.
+    """
+    reasons = list(model.unsupported)
+    if not teams and model.needs_teams:
+        assert model.team_sizes is not None
+        big = [f"{model.target_ids[j]} (b = {int(b)})" for j, b in enumerate(model.team_sizes)
+               if b > 2]
+        reasons.append(f"targets needing more than 2 vehicles {', '.join(big)} (this method "
+                       f"enumerates pairs; assignment and lp bound teams)")
+    if not reasons:
+        return None
+    return "unsupported: " + "; ".join(reasons)

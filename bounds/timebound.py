@@ -14,6 +14,10 @@ arrival ``E_j = t0 + min_i |x_i - y_j| / V_i``. Hence
 
 which is what `completion_time_lower_bound` returns. ``L`` is
 `bounds.model.StepModel.tree_length` (networkx, computed once per model).
+
+With teams of b > 2 (`bounds.model`) the lead and its helpers move during a visit: ``W`` is then
+the sum of the ``c`` largest speeds (`bounds.model.StepModel.pair_speed`), and the argument is
+otherwise the same.
 """
 
 from __future__ import annotations

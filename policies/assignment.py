@@ -20,6 +20,18 @@ that is not the policy's idea but the step model's idealisation.
 This is the approach the paper contrasts CRH with (Section I): it commits to an assignment and
 re-plans only when something happens, where CRH hedges at every step.
 
+The rest of the mission model (`policies.tracking`): a plan is also made again when a target
+changes course, disappears or a vehicle joins (a joining vehicle is in the next plan). Moving
+targets are planned as fixed points where the controller puts them (``controller.target_motion``:
+where they are now, or where the nearest vehicle can meet them), and the vehicles flying to a
+moving target re-aim every ``loiter_step``. A target needing b_j > 2 vehicles is visited by a
+lead and b_j - 1 helpers: the exhaustive search enumerates pairs, so such plans come from the
+step model's team heuristic (`bounds.feasible`). The members of every team visit of the plan
+that are already flying to its target (not only the first visit's: a vehicle whose next visit
+is a team's must not capture it alone) loiter on its hold circle until the team's farthest
+member is within d*, so that the simulator's Z_j^b (the b_j - 1 others nearest by travel
+time) is the team, close enough for p_max.
+
 Every plan's search is bounded by work (``max_nodes`` for the exhaustive search, ``max_moves``
 for the heuristic), so the same mission and seed fly the same plans on any machine under any
 load. ``time_limit`` adds an opt-in wall-clock limit; a plan it cuts short has the step status
@@ -31,6 +43,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from typing_extensions import override
@@ -43,6 +56,10 @@ from crh_opt.plugins import PolicySpec
 from crh_opt.scenario import Scenario
 from crh_opt.solving import SolveResult
 from crh_opt.state import MissionState
+from policies.tracking import aim_point, event_key, moving_now, plan_positions
+
+if TYPE_CHECKING:
+    from bounds.model import Visit
 
 # Work limits of one plan. Nodes: at M = 10 a node of the exhaustive search costs about 30 us
 # (its assignment bound), so 200,000 is the 5 s the time limit used to allow, and the 8-target
@@ -83,9 +100,10 @@ class AssignmentPolicy(Policy):
         self.loiter_step = loiter_step
         self.max_nodes = max_nodes
         self.max_moves = max_moves
-        self._plan_key: tuple[bytes, bytes] | None = None
+        self._plan_key: tuple[bytes, ...] | None = None
         self._goals: dict[int, int] = {}
-        self._first: tuple[int, int, int] | None = None
+        self._first: tuple[int, tuple[int, ...]] | None = None
+        self._team_visits: list[tuple[int, tuple[int, ...]]] = []
 
     @override
     def decide(self, state: MissionState) -> Decision:
@@ -99,33 +117,37 @@ class AssignmentPolicy(Policy):
         active = np.flatnonzero(state.active)
         if alive.size == 0 or active.size == 0:
             return Decision(headings=headings, duration=math.inf, status="idle")
-        y = self.scenario.target_positions
-        key = (state.alive.tobytes(), state.active.tobytes())
+        sc = self.scenario
+        key = event_key(sc, state)
         value, evaluations, status = math.nan, 0, "ok"
         if key != self._plan_key:  # an event changed the mission: plan again from scratch
-            self._plan_key, self._first = key, None
+            self._plan_key, self._first, self._team_visits = key, None, []
+            y = plan_positions(sc, state, active, alive)
             if alive.size == 1:
                 i = int(alive[0])
                 d = np.hypot(*(y[active] - state.positions[i]).T)
                 self._goals = {i: int(active[int(np.argmin(d))])}
             else:
-                self._goals, self._first, value, evaluations, status = self._plan(
-                    state, alive, active)
+                self._goals, visits, value, evaluations, status = self._plan(
+                    state, alive, active, y[active])
+                self._first = visits[0] if visits else None
+                self._team_visits = [v for v in visits if len(v[1]) > 2]
         goals = self._goals
+        aims = self._aims(state, goals)
         for i, j in goals.items():
-            delta = y[j] - state.positions[i]
+            delta = aims[j] - state.positions[i]
             if np.any(delta != 0.0):
                 headings[i] = math.atan2(delta[1], delta[0])
         duration = math.inf
-        wait = self._waiting(state)
-        if wait is not None:
-            i, j, until_hold = wait
+        for i, j, until_hold in self._waiting(state, aims):
             if until_hold <= self.loiter_step:
-                delta = y[j] - state.positions[i]
+                delta = aims[j] - state.positions[i]
                 headings[i] = math.atan2(delta[1], delta[0]) + math.pi / 2
-                duration = self.loiter_step
+                duration = min(duration, self.loiter_step)
             else:
-                duration = until_hold
+                duration = min(duration, until_hold)
+        if moving_now(sc, state, sorted(set(goals.values()))):
+            duration = min(duration, self.loiter_step)  # re-aim at a target that moves on
         result = SolveResult(
             headings=headings[alive], objective=value, evaluations=evaluations,
             elapsed_s=time.perf_counter() - started, status=status, solver=self.name,
@@ -134,42 +156,85 @@ class AssignmentPolicy(Policy):
         )
         return Decision(headings=headings, duration=duration, result=result, status=status)
 
-    def _waiting(self, state: MissionState) -> tuple[int, int, float] | None:
-        """The first visit's vehicle that must wait for its partner, its target, and the time.
+    def _aims(self, state: MissionState, goals: dict[int, int]) -> dict[int, np.ndarray]:
+        """Where the vehicles going to each goal target head (`policies.tracking.aim_point`)."""
+        flying: dict[int, list[int]] = {}
+        for i, j in goals.items():
+            flying.setdefault(j, []).append(i)
+        return {j: aim_point(self.scenario, state, j, vs) for j, vs in flying.items()}
 
-        The time is until it reaches the hold circle; None when the partner is already within
-        d*.
+    def _waiting(self, state: MissionState, aims: dict[int, np.ndarray]
+                 ) -> list[tuple[int, int, float]]:
+        """The vehicles that must wait for their partners, their targets, and the times.
+
+        Each time is until that vehicle reaches the hold circle. For a pair, only the first
+        visit waits, and not when the partner is already within d*. For a team of b > 2 (any
+        visit of the plan), the members already flying to its target hold until the farthest
+        member is within d*.
         """
-        if self._first is None:
-            return None
-        j, a, b = self._first
+        out: list[tuple[int, int, float]] = []
+        if self._first is not None and len(self._first[1]) == 2:
+            out.extend(self._pair_wait(state, aims, *self._first))
+        for j, members in self._team_visits:
+            out.extend(self._team_wait(state, aims, j, members))
+        return out
+
+    def _pair_wait(self, state: MissionState, aims: dict[int, np.ndarray], j: int,
+                   members: tuple[int, ...]) -> list[tuple[int, int, float]]:
+        """`_waiting` for the first visit's pair."""
+        a, b = members
         if not (state.alive[a] and state.alive[b]):
-            return None
-        y = self.scenario.target_positions[j]
+            return []
+        sc = self.scenario
+        y = aims.get(j, sc.target_positions[j])
         d = np.hypot(*(state.positions[[a, b]] - y).T)
-        table = self.scenario.capture_table
-        d_star = float(table.d_star[j, a, b])
-        hold = max(2.0 * self.scenario.targets[j].size, 0.5 * d_star)
-        a_first = d[0] / self.scenario.speeds[a] <= d[1] / self.scenario.speeds[b]
+        d_star = float(sc.capture_table.d_star[j, a, b])
+        hold = max(2.0 * sc.targets[j].size, 0.5 * d_star)
+        a_first = d[0] / sc.speeds[a] <= d[1] / sc.speeds[b]
         near = a if a_first else b
         d_near, d_far = (d[0], d[1]) if a_first else (d[1], d[0])
         if d_far < d_star:
-            return None
-        return near, j, max(d_near - hold, 0.0) / float(self.scenario.speeds[near])
+            return []
+        return [(near, j, max(d_near - hold, 0.0) / float(sc.speeds[near]))]
 
-    def _plan(self, state: MissionState, alive: np.ndarray, active: np.ndarray
-              ) -> tuple[dict[int, int], tuple[int, int, int] | None, float, int, str]:
+    def _team_wait(self, state: MissionState, aims: dict[int, np.ndarray], j: int,
+                   members: tuple[int, ...]) -> list[tuple[int, int, float]]:
+        """`_waiting` for a team of b > 2: who holds at target ``j`` for the farthest member."""
+        if not all(state.alive[i] for i in members):
+            return []
+        here = [k for k, i in enumerate(members) if self._goals.get(i) == j]
+        if not here:
+            return []
+        sc = self.scenario
+        y = aims.get(j, sc.target_positions[j])
+        idx = list(members)
+        d = np.hypot(*(state.positions[idx] - y).T)
+        t_arr = d / sc.speeds[idx]
+        k_near = min(here, key=lambda k: (t_arr[k], k))
+        rest = [k for k in range(len(idx)) if k != k_near]
+        k_far = max(rest, key=lambda k: (d[k], -k))
+        d_star = float(sc.capture_table.d_star[j, idx[k_near], idx[k_far]])
+        if d[k_far] < d_star:
+            return []
+        hold = max(2.0 * sc.targets[j].size, 0.5 * d_star)
+        return [(idx[k], j, max(d[k] - hold, 0.0) / float(sc.speeds[idx[k]]))
+                for k in here if k != k_far]
+
+    def _plan(self, state: MissionState, alive: np.ndarray, active: np.ndarray,
+              y: np.ndarray) -> tuple[dict[int, int], list[tuple[int, tuple[int, ...]]],
+                                      float, int, str]:
         from bounds.feasible import feasible_sequence
         from bounds.model import step_model
 
         model = step_model(self.scenario, time=state.time, positions=state.positions,
-                           targets=active)
+                           targets=active, vehicles=alive,
+                           target_positions=y if self.scenario.moving else None)
         timed = False
         if active.size <= self.exhaustive_limit:
             res = compute_bound(model, "exhaustive", {
                 "max_nodes": self.max_nodes, "time_limit": self.time_limit, "min_time": False,
                 "feasible_moves": self.max_moves, "feasible_time": self.time_limit})
-            visits = [(v.target, v.lead, v.helper) for v in res.sequence]
+            visits = [(v.target, v.lead, _helpers(v)) for v in res.sequence]
             value, evaluations, status = res.bound or math.nan, res.evaluations, "ok"
             timed = res.status.startswith("time_limit") or bool(
                 res.info.get("incumbent_not_reproducible"))
@@ -179,7 +244,7 @@ class AssignmentPolicy(Policy):
             visits, value, evaluations, status = [], math.nan, 0, "heuristic"
         if not visits:
             feas = feasible_sequence(model, self.time_limit, self.max_moves)
-            visits = [(v.target, v.lead, v.helper) for v in feas.visits]
+            visits = [(v.target, v.lead, _helpers(v)) for v in feas.visits]
             value = feas.value
             evaluations += feas.moves
             timed = timed or feas.limit == "time_limit"
@@ -187,14 +252,19 @@ class AssignmentPolicy(Policy):
             status = (f"time_limit: not reproducible (the plan's search stopped at "
                       f"{self.time_limit:g} s); {status}")
         goals: dict[int, int] = {}
-        for j, a, b in visits:  # model indices -> scenario indices
-            for v in (a, b):
+        teams: list[tuple[int, tuple[int, ...]]] = []
+        for j, a, hs in visits:  # model indices -> scenario indices
+            for v in (a, *hs):
                 goals.setdefault(int(alive[v]), int(active[j]))
-        first = None
-        if visits:
-            j, a, b = visits[0]
-            first = (int(active[j]), int(alive[a]), int(alive[b]))
-        return goals, first, value, evaluations, status
+            teams.append((int(active[j]), tuple(int(alive[v]) for v in (a, *hs))))
+        return goals, teams, value, evaluations, status
+
+
+def _helpers(visit: Visit) -> tuple[int, ...]:
+    """A visit's helpers: its team (b > 2), its one helper, or none (a lone lead)."""
+    if visit.helpers:
+        return visit.helpers
+    return (visit.helper,) if visit.helper >= 0 else ()
 
 
 @dataclass(frozen=True)

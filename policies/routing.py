@@ -29,6 +29,23 @@ At every event (start, capture, target appearing, vehicle failing; detected, as 
 
 The plan's exact score, the solver's work (solutions found), the teams, the routes and the
 OR-Tools statuses are returned in `Decision.result`.
+
+The rest of the mission model (`policies.tracking`):
+
+- re-plans also happen when a target changes course, disappears, or a vehicle joins (it is
+  placed in a team at once, as an odd one out or in a regrouping);
+- moving targets are planned as fixed points where the controller puts them
+  (``controller.target_motion``: where they are now, or where the nearest vehicle can meet
+  them); a team flying to a moving target re-aims every ``loiter_step``;
+- a target that disappears is worth nothing from then on, in the plan's exact score and in the
+  solver's penalties (a target no team can reach in time is not a candidate);
+- targets needing b_j > 2 vehicles: teams have at least ``max b_j`` members over the targets
+  present (`_group` forms them greedily), and a team's convergence and probability on such a
+  target count b_j members, the lead and its b_j - 1 nearest helpers by travel time in the team
+  (the simulator's Z_j^b), p_max of the lead and the farthest of them; a team with fewer than
+  b_j members gets the single p_min. Flying such a visit, every member but the one that will be
+  ready last holds on the hold circle until that one will be within ``(1 - margin) d*`` at the
+  capture.
 """
 
 from __future__ import annotations
@@ -52,6 +69,7 @@ from crh_opt.reward import reward
 from crh_opt.scenario import Scenario
 from crh_opt.solving import SolveResult
 from crh_opt.state import MissionState
+from policies.tracking import aim_point, event_key, helpers_of, moving_now, plan_positions
 
 # Routing time units per mission time unit, and cost units per unit of expected reward: integer
 # costs need both scales; 1e-2 time and 1e-5 reward keep rounding well below the decay effects.
@@ -165,7 +183,10 @@ class RoutingPolicy(Policy):
         self._beta = scenario.target_array("beta")
         self._speed = scenario.speeds
         self._table = scenario.capture_table
-        self._key: tuple[bytes, bytes] | None = None
+        self._need = scenario.team_sizes
+        self._vanish = scenario.vanish_times
+        self._plan_y = self._y
+        self._key: tuple[bytes, ...] | None = None
         self._teams: list[Team] = []
         self._routes: dict[Team, Route] = {}
         self._idle_center: dict[Team, np.ndarray] = {}
@@ -204,30 +225,40 @@ class RoutingPolicy(Policy):
         active = np.flatnonzero(state.active)
         if alive.size == 0 or active.size == 0:
             return Decision(headings=headings, duration=math.inf, status="idle")
-        key = (state.alive.tobytes(), state.active.tobytes())
+        sc = self.scenario
+        key = event_key(sc, state)
         replanned = key != self._key
         objective, evaluations, status = math.nan, 0, "ok"
         if replanned:
             # A capture only removes a target from a plan that was already searched; new
-            # targets, a failure or the first plan are new information worth exploring.
+            # targets, a failure or a join, a course change or the first plan are new
+            # information worth exploring.
             explore = (self._key is None or self._key[0] != key[0]
-                       or bool(np.any(state.active & ~np.frombuffer(self._key[1], dtype=bool))))
+                       or bool(np.any(state.active & ~np.frombuffer(self._key[1], dtype=bool)))
+                       or key[2:] != self._key[2:])
             self._key = key
-            self._teams = self._form_teams(state.positions, alive)
+            size = max(self.team_size, int(self._need[active].max()))
+            self._teams = self._form_teams(state.positions, alive, size)
+            self._plan_y = plan_positions(sc, state, active, alive)
             plan = self._plan(state, active, explore)
             objective, evaluations = plan["objective"], plan["evaluations"]
             status = plan["status"]
             self._last = plan["info"]
         duration = math.inf
+        flown: list[int] = []
         for team in self._teams:
             route = self._routes.get(team, ())
             if route:
                 wait = self._fly(state, team, route[0], headings)
+                flown.append(route[0])
             elif len(team) == 1:
                 wait = self._fly_alone(state, team[0], active, headings)
+                flown.extend(int(j) for j in active)
             else:
                 wait = self._circle(state, team, headings)
             duration = min(duration, wait)
+        if moving_now(sc, state, flown):
+            duration = min(duration, self.loiter_step)  # re-aim at a target that moves on
         info = dict(self._last) if replanned else {"replanned": False}
         result = SolveResult(
             headings=headings[alive], objective=objective, evaluations=evaluations,
@@ -236,15 +267,20 @@ class RoutingPolicy(Policy):
         return Decision(headings=headings, duration=duration, result=result, status=status)
 
     # -- teams ---------------------------------------------------------------------------------
-    def _form_teams(self, positions: np.ndarray, alive: np.ndarray) -> list[Team]:
-        """Keep intact teams, regroup the members of broken ones, and place an odd one out."""
+    def _form_teams(self, positions: np.ndarray, alive: np.ndarray, size: int) -> list[Team]:
+        """Keep intact teams, regroup the members of broken ones, and place an odd one out.
+
+        ``size`` is the team size wanted now: ``team_size``, or more when a target present
+        needs more vehicles (teams smaller than that are regrouped).
+        """
         alive_set = {int(i) for i in alive}
         kept: list[Team] = []
         loose: set[int] = set()
         for team in self._teams:
             members = tuple(i for i in team if i in alive_set)
             # A team of three that lost one is still a team; a lone survivor is regrouped.
-            if len(members) == len(team) or len(members) >= self.team_size:
+            intact = len(members) == len(team) and (size == self.team_size or len(team) >= size)
+            if intact or len(members) >= size:
                 kept.append(members)
             else:
                 loose.update(members)
@@ -252,7 +288,7 @@ class RoutingPolicy(Policy):
         loose.update(i for i in alive_set if i not in placed)
         if len(alive_set) == 1:
             return [(next(iter(alive_set)),)]
-        groups, rest = _group(sorted(loose), positions, self.team_size)
+        groups, rest = _group(sorted(loose), positions, size)
         teams = kept + groups
         for i in rest:  # join the team whose nearest member is nearest
             if not teams:
@@ -270,7 +306,7 @@ class RoutingPolicy(Policy):
                    ) -> tuple[np.ndarray, np.ndarray, float]:
         """Convergence time of ``team`` on each candidate, its p on each, and its speed."""
         pos = state.positions[list(team)]
-        d = np.hypot(*(self._y[cand][None, :, :] - pos[:, None, :]).transpose(2, 0, 1))
+        d = np.hypot(*(self._plan_y[cand][None, :, :] - pos[:, None, :]).transpose(2, 0, 1))
         v = self._speed[list(team)][:, None]
         edge = np.maximum(d - self._size[cand][None, :], 0.0) / v
         if len(team) == 1:
@@ -285,7 +321,30 @@ class RoutingPolicy(Policy):
                 ready = np.maximum(d[b_pos] - near, 0.0) / v[b_pos]
                 conv = np.minimum(conv, np.maximum(edge[a_pos], ready))
                 p = np.maximum(p, self._table.p_max[cand, a, b])
+        for c in np.flatnonzero(self._need[cand] > 2):
+            conv[c], p[c] = self._team_of_b(team, int(cand[c]), d[:, c], edge[:, c], v[:, 0])
         return conv, p, float(v.min())
+
+    def _team_of_b(self, team: Team, j: int, d: np.ndarray, edge: np.ndarray, v: np.ndarray
+                   ) -> tuple[float, float]:
+        """Convergence time and p of ``team`` on a target needing b_j > 2 vehicles.
+
+        Each member in turn leads with its b_j - 1 nearest team mates by travel time; the
+        convergence is when the lead arrives and every helper is within ``(1 - margin) d*``,
+        p is p_max of the lead and the farthest helper. Too small a team: the first arrival,
+        single p_min.
+        """
+        b = int(self._need[j])
+        if len(team) < b:
+            return float(edge.min()), float(self._table.single_p_min[j])
+        conv, p = math.inf, 0.0
+        for k, a in enumerate(team):
+            helpers, far = helpers_of([q for q in range(len(team)) if q != k], d, v, b)
+            ready = max(max(d[h] - (1.0 - self.margin) * float(self._table.d_star[j, a, team[h]]),
+                            0.0) / v[h] for h in helpers)
+            conv = min(conv, max(float(edge[k]), ready))
+            p = max(p, float(self._table.p_max[j, a, team[far]]))
+        return conv, p
 
     def _plan(self, state: MissionState, active: np.ndarray, explore: bool) -> dict[str, Any]:
         """Pose and solve the team orienteering problem; keep the best exactly-scored plan."""
@@ -301,7 +360,7 @@ class RoutingPolicy(Policy):
         sel = np.flatnonzero(worth)
         cand = active[sel]
         ctx = _Context(t0=t0, horizon=horizon, cand=cand, conv=conv[:, sel], p=pk[:, sel],
-                       speeds=speeds, y=self._y[cand], size=self._size[cand])
+                       speeds=speeds, y=self._plan_y[cand], size=self._size[cand])
         previous = [tuple(int(j) for j in self._routes.get(team, ()) if j in set(cand.tolist()))
                     for team in teams]
         best_routes = [list(r) for r in previous]
@@ -342,8 +401,12 @@ class RoutingPolicy(Policy):
                 "status": "ok" if ok else f"failed: {','.join(statuses)}", "info": info}
 
     def _reward(self, targets: np.ndarray, t: np.ndarray) -> np.ndarray:
-        return np.asarray(reward(t, self._rmax[targets], self._deadline[targets],
-                                 self._alpha[targets], self._beta[targets]), dtype=float)
+        r = np.asarray(reward(t, self._rmax[targets], self._deadline[targets],
+                              self._alpha[targets], self._beta[targets]), dtype=float)
+        gone = self._vanish[targets]
+        if np.isfinite(gone).any():  # a target is worth nothing once it has disappeared
+            r = np.where(np.asarray(t) < gone, r, 0.0)
+        return r
 
     def _times(self, ctx: _Context, team: int, route: Sequence[int]) -> np.ndarray:
         """Capture times of ``route`` (scenario target indices) by team ``team``."""
@@ -508,7 +571,7 @@ class RoutingPolicy(Policy):
     # -- flying --------------------------------------------------------------------------------
     def _fly(self, state: MissionState, team: Team, j: int, headings: np.ndarray) -> float:
         """Head the team for target ``j``; the first to arrive waits for its partner."""
-        y, s = self._y[j], float(self._size[j])
+        y, s = aim_point(self.scenario, state, j, team), float(self._size[j])
         pos = state.positions[list(team)]
         d = np.hypot(*(pos - y).T)
         for i, dist in zip(team, d, strict=True):
@@ -517,6 +580,8 @@ class RoutingPolicy(Policy):
         if len(team) == 1:
             return math.inf
         v = self._speed[list(team)]
+        if self._need[j] > 2:
+            return self._fly_team(state, team, j, y, d, v, headings)
         arrive = np.maximum(d - s, 0.0) / v
         a = int(np.argmin(arrive))
         others = [b for b in range(len(team)) if b != a]
@@ -539,13 +604,50 @@ class RoutingPolicy(Policy):
         headings[near] = _chord(state.positions[near], y, hold, float(v[a] * step))
         return float(step)
 
+    def _fly_team(self, state: MissionState, team: Team, j: int, y: np.ndarray,
+                  d: np.ndarray, v: np.ndarray, headings: np.ndarray) -> float:
+        """`_fly` for a target needing b_j > 2: all but the last one ready hold for it."""
+        b, s = int(self._need[j]), float(self._size[j])
+        if len(team) < b:
+            return math.inf  # single p_min whoever comes: no point waiting
+        arrive = np.maximum(d - s, 0.0) / v
+        a = int(np.argmin(arrive))
+        near = team[a]
+        helpers, _far = helpers_of([q for q in range(len(team)) if q != a], d, v, b)
+        d_star = np.array([float(self._table.d_star[j, near, team[h]]) for h in helpers])
+        ready = (1.0 - self.margin) * d_star
+        # Each helper's distance when the near one would enter the disk flying straight in.
+        at_entry = np.array([d[h] - v[h] * (d[a] - s) / v[a] for h in helpers])
+        if np.all(at_entry < ready):
+            return math.inf
+        k = int(np.argmax((at_entry - ready) / v[helpers]))
+        last, ready_last = helpers[k], float(ready[k])
+        hold = max(2.0 * s, 0.5 * float(d_star[k]))
+        step = math.inf
+        for q in range(len(team)):
+            if q == last:
+                continue
+            i = team[q]
+            if d[q] > hold + 1e-9:
+                step = min(step, float((d[q] - hold) / v[q]))
+                continue
+            # On the hold circle: wait until going in lands the capture with the last ready.
+            go = (d[last] - v[last] * (hold - s) / v[q] - ready_last) / v[last]
+            wait = min(self.loiter_step, max(go, 0.0), hold / v[q])
+            if wait <= 1e-9:
+                continue
+            headings[i] = _chord(state.positions[i], y, hold, float(v[q] * wait))
+            step = min(step, float(wait))
+        return step
+
     def _fly_alone(self, state: MissionState, i: int, active: np.ndarray,
                    headings: np.ndarray) -> float:
         """A lone vehicle with nothing worth planning heads for the nearest target."""
-        d = np.hypot(*(self._y[active] - state.positions[i]).T)
+        y = plan_positions(self.scenario, state, active, np.array([i]))
+        d = np.hypot(*(y[active] - state.positions[i]).T)
         j = int(active[int(np.argmin(d))])
         if d.min() > 0.0:
-            headings[i] = _bearing(state.positions[i], self._y[j])
+            headings[i] = _bearing(state.positions[i], y[j])
         return math.inf
 
     def _circle(self, state: MissionState, team: Team, headings: np.ndarray) -> float:

@@ -271,7 +271,8 @@ def test_new_fields_round_trip() -> None:
 def test_old_scenarios_write_no_new_fields(shipped: list[Any]) -> None:
     """Results of scenarios without the new features carry none of the new keys, so they are
     byte-identical to earlier versions'."""
-    res = crh_opt.simulate(crh_opt.load_scenario(shipped[0]))
+    fig3 = next(p for p in shipped if p.name == "paper_fig3.json")
+    res = crh_opt.simulate(crh_opt.load_scenario(fig3))
     doc = res.to_dict(timing=False)
     assert not {"joins", "vanished"} & set(doc)
     assert "targets" not in doc["trajectory"]

@@ -659,6 +659,12 @@ def test_bound_documents_validate(cli: Cli, tmp_path: Path,
     many.write_text(json.dumps(make_doc(targets=[target(f"t{k}", k, 3.0) for k in range(12)])))
     docs.append(bound_doc(cli, str(many), "--method", "exhaustive", "--max-targets", "5"))
     assert docs[-1]["status"].startswith("too_large") and docs[-1]["bound"] is None
+    # A feature no method models (moving targets): status unsupported, bound null.
+    moving = tmp_path / "moving.json"
+    moving.write_text(json.dumps(make_doc(targets=[
+        target("t1", 10, 0, motion={"velocity": [0.1, 0.0]}), target("t2", 4, 4)])))
+    docs.append(bound_doc(cli, str(moving), "--method", "assignment"))
+    assert docs[-1]["status"].startswith("unsupported") and docs[-1]["bound"] is None
     for doc in docs:
         assert errors(validators["bound"], doc) == []
 

@@ -1,0 +1,162 @@
+"""What the estimate-and-plan baselines share about the mission model's newer features.
+
+- *Where to plan on targets* (`plan_positions`): the scenario's fixed points, or for moving
+  targets what the controller knows of them (``controller.target_motion``): where they are now
+  (``"observed"``, `crh_opt.state.MissionState.target_positions`) or where the nearest vehicle
+  can meet them (``"known"``, `crh_opt.problem.target_positions`).
+- *Where to head* (`aim_point`): the same for the vehicles flying to one target; a plan flown
+  straight at a moving target is re-aimed every ``loiter_step`` (`moving_now`), since a target
+  that moves on is not where the heading pointed.
+- *When to re-plan* (`event_key`): the policies re-plan when the key changes. It is the
+  (alive, active) masks, which change at captures, appearances, disappearances, failures and
+  joins, and, when targets move, each target's next change of course, which changes exactly at
+  a ``course_change`` event. Scenarios without moving targets keep the two-mask key.
+- *Who captures* (`helpers_of`): the simulator's Z_j^b, the b_j - 1 others nearest by travel
+  time (stable order), p from the farthest of them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from crh_opt.problem import target_positions
+from crh_opt.scenario import Scenario
+from crh_opt.state import MissionState
+
+
+def event_key(scenario: Scenario, state: MissionState) -> tuple[bytes, ...]:
+    """The re-plan key of ``state`` (module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission.
+    state : MissionState
+        The state at t_k.
+
+    Returns
+    -------
+    tuple of bytes
+        ``(alive, active)`` masks, and the targets' next course changes when some move.
+    """
+    key = (state.alive.tobytes(), state.active.tobytes())
+    if not scenario.moving:
+        return key
+    return (*key, scenario.next_motion_change(float(state.time)).tobytes())
+
+
+def plan_positions(scenario: Scenario, state: MissionState, active: np.ndarray,
+                   vehicles: np.ndarray) -> np.ndarray:
+    """Every target's position to plan on, (N, 2) (module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission.
+    state : MissionState
+        The state at t_k.
+    active : numpy.ndarray
+        Indices of the targets present.
+    vehicles : numpy.ndarray
+        Indices of the vehicles in the mission (the nearest of them sets a known target's
+        predicted position).
+
+    Returns
+    -------
+    numpy.ndarray
+        The scenario's fixed positions (the same array) when no target moves; otherwise a copy
+        with the active targets' rows replaced.
+    """
+    if not scenario.moving:
+        return scenario.target_positions
+    out = np.array(scenario.target_positions_at(float(state.time)) if state.target_positions
+                   is None else state.target_positions, dtype=float)
+    if active.size and vehicles.size:
+        out[active] = target_positions(scenario, state, active, state.positions[vehicles],
+                                       scenario.speeds[vehicles])
+    return out
+
+
+def aim_point(scenario: Scenario, state: MissionState, target: int,
+              vehicles: Sequence[int]) -> np.ndarray:
+    """Where ``vehicles`` head for ``target`` (module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission.
+    state : MissionState
+        The state at t_k.
+    target : int
+        The target.
+    vehicles : sequence of int
+        The vehicles flying to it.
+
+    Returns
+    -------
+    numpy.ndarray
+        A point, (2,).
+    """
+    if not scenario.moving:
+        return scenario.target_positions[target]
+    vi = np.asarray(list(vehicles), dtype=int)
+    return target_positions(scenario, state, np.array([target]), state.positions[vi],
+                            scenario.speeds[vi])[0]
+
+
+def moving_now(scenario: Scenario, state: MissionState, targets: Sequence[int]) -> bool:
+    """Whether any of ``targets`` is moving at ``state.time``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission.
+    state : MissionState
+        The state at t_k.
+    targets : sequence of int
+        Target indices.
+
+    Returns
+    -------
+    bool
+        True if one of them has a non-zero velocity now.
+    """
+    if not scenario.moving or not len(targets):
+        return False
+    v = scenario.target_velocities_at(float(state.time))[np.asarray(list(targets), dtype=int)]
+    return bool(np.any(v != 0.0))
+
+
+def helpers_of(others: Sequence[int], dist: np.ndarray, speeds: np.ndarray,
+               need: int) -> tuple[list[int], int]:
+    """The simulator's helpers of a lead among ``others``, and the one that sets p.
+
+    Parameters
+    ----------
+    others : sequence of int
+        Candidate helpers, in priority order for ties.
+    dist : numpy.ndarray
+        Distance of each vehicle to the target, indexed like ``others``' values.
+    speeds : numpy.ndarray
+        Speeds, indexed the same way.
+    need : int
+        b_j: the lead and ``need - 1`` helpers.
+
+    Returns
+    -------
+    tuple
+        The ``need - 1`` helpers nearest by travel time (stable order), and the farthest of
+        them by distance (the first of equals); ``([], -1)`` if there are too few.
+    """
+    cand = list(others)
+    if len(cand) < need - 1:
+        return [], -1
+    order = sorted(range(len(cand)), key=lambda k: (dist[cand[k]] / speeds[cand[k]], k))
+    helpers = [cand[k] for k in order[: need - 1]]
+    far = helpers[0]
+    for h in helpers[1:]:
+        if dist[h] > dist[far]:
+            far = h
+    return helpers, far
