@@ -107,6 +107,7 @@ def team_context(
     cold_restarts: int = DEFAULT_COLD_RESTARTS,
     ruin: int = DEFAULT_RUIN,
     need: np.ndarray | None = None,
+    vanish: np.ndarray | None = None,
 ) -> TeamContext:
     """Form teams and plan their routes at t_k, warm-started from the previous step's plan.
 
@@ -137,13 +138,16 @@ def team_context(
         (`crh_opt.teamplan.plan_routes`).
     need : numpy.ndarray, optional
         Vehicles each active target needs (b_j; default 2 each).
+    vanish : numpy.ndarray, optional
+        When each active target disappears (default never).
 
     Returns
     -------
     TeamContext
         The context.
     """
-    arrays = team_arrays(targets, positions, speeds, time, mission_time, need=need)
+    arrays = team_arrays(targets, positions, speeds, time, mission_time, need=need,
+                         vanish=vanish)
     if need is not None and need.size:
         # Teams at least as large as the largest b_j, so every target can be served.
         team_size = max(team_size, int(need.max()))

@@ -17,7 +17,8 @@ within d*, the helpers being the b_j - 1 other members ready first, member i rea
 ``c_i = a_i - d*_j(l, i) / V_i`` (ties to the lower index; every other member when the team
 has exactly b_j). So the capture is at ``tau = max(a_l, max_{helpers} c_i)`` and is worth
 ``R_j(tau) * min_{helpers} p_max_j(l, i)``; a team of fewer than b_j members (one member, say)
-captures on arrival, ``tau = a_l``, worth ``R_j(tau) * single_p_min_j``. Spare members (a third
+captures on arrival, ``tau = a_l``, worth ``R_j(tau) * single_p_min_j``. A capture at or after
+the target's disappearance (``vanish``) is worth 0 (the members still go there). Spare members (a third
 member of a pair's team, which the simulator's capture does not need) fly to y_j as well and
 are available from max(a_i, tau). A capture with ``tau > T``
 (``mission_time``) is worth 0 and the route stops counting there (later captures would be later
@@ -119,6 +120,8 @@ class TeamArrays(NamedTuple):
         Probability with no helper, (N,).
     need : numpy.ndarray
         Vehicles a capture of each target needs, lead included (b_j >= 2), (N,) int64.
+    vanish : numpy.ndarray
+        When each target disappears (``inf``: never), (N,): a capture from then on is worth 0.
     """
 
     positions: np.ndarray
@@ -137,6 +140,7 @@ class TeamArrays(NamedTuple):
     decay: np.ndarray
     single_p_min: np.ndarray
     need: np.ndarray
+    vanish: np.ndarray
 
 
 def _f64(a: ArrayLike) -> np.ndarray:
@@ -155,6 +159,7 @@ def team_arrays(
     time: float,
     mission_time: float,
     need: ArrayLike | None = None,
+    vanish: ArrayLike | None = None,
 ) -> TeamArrays:
     """Bundle the active targets and the decision vehicles for the kernels.
 
@@ -175,6 +180,8 @@ def team_arrays(
     need : array_like, optional
         Vehicles each capture needs, lead included, (N,); default 2 for every target (the
         simulator's rendezvous of two).
+    vanish : array_like, optional
+        When each target disappears, (N,); default never.
 
     Returns
     -------
@@ -200,6 +207,8 @@ def team_arrays(
             single_p_min=targets.single_p_min,
             need=(np.full(np.asarray(targets.r_max).size, 2) if need is None
                   else np.asarray(need, dtype=np.int64)),
+            vanish=(np.full(np.asarray(targets.r_max).size, np.inf) if vanish is None
+                    else np.asarray(vanish, dtype=float)),
         )
     )
 
@@ -225,6 +234,7 @@ def _normalized(a: TeamArrays) -> TeamArrays:
         decay=_f64(a.decay).reshape(cube),
         single_p_min=_f64(a.single_p_min).reshape(n),
         need=np.ascontiguousarray(a.need, dtype=np.int64).reshape(n),
+        vanish=_f64(a.vanish).reshape(n),
     )
 
 

@@ -122,13 +122,14 @@ def team_tables(A: TeamArrays, members: np.ndarray, nmem: np.ndarray, routes: np
     inv = np.empty(A.speeds.shape[0])
     for i in range(inv.shape[0]):
         inv[i] = 1.0 / A.speeds[i]
-    rp = np.empty((n, 4))
+    rp = np.empty((n, 5))
     ysz = np.empty((n, 3))
     for j in range(n):
         rp[j, 0] = A.r_max[j]
         rp[j, 1] = A.deadline[j]
         rp[j, 2] = A.alpha[j]
         rp[j, 3] = A.beta[j]
+        rp[j, 4] = A.vanish[j]
         ysz[j, 0] = A.y[j, 0]
         ysz[j, 1] = A.y[j, 1]
         ysz[j, 2] = A.size[j]
@@ -240,7 +241,9 @@ def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarr
         for m in range(nm):
             if times[m] < tau:
                 times[m] = tau
-        r = reward_scalar(tau, rp[j, 0], rp[j, 1], rp[j, 2], rp[j, 3])
+        # A target gone by the capture (disappears_at) is worth nothing; the route goes on.
+        r = 0.0 if tau >= rp[j, 4] else reward_scalar(tau, rp[j, 0], rp[j, 1], rp[j, 2],
+                                                      rp[j, 3])
         total += r * p
         loc = j
     return total, True
@@ -394,7 +397,7 @@ def _ceiling(A: TeamArrays, leg0: np.ndarray, j: int) -> float:
     t = INF
     for i in range(leg0.shape[0]):
         t = min(t, A.time + leg0[i, j])
-    if t > A.mission_time:
+    if t > A.mission_time or t >= A.vanish[j]:
         return 0.0
     return reward_at(t, A.r_max[j], A.deadline[j], A.alpha[j], A.beta[j])
 
@@ -1005,7 +1008,8 @@ def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, heading
                         hi = order[c]
                 p = probability_at(hdist[hi], A.d_star[j, li, hi], A.p_max[j, li, hi],
                                    A.p_min[j, li, hi], A.decay[j, li, hi])
-            instep += reward_at(te, A.r_max[j], A.deadline[j], A.alpha[j], A.beta[j]) * p
+            if te < A.vanish[j]:
+                instep += reward_at(te, A.r_max[j], A.deadline[j], A.alpha[j], A.beta[j]) * p
         cont = 0.0
         if t_end <= A.mission_time:
             cont = plan_value_kernel(A, reached, t_end, members, nmem, routes, captured, model,

@@ -61,6 +61,7 @@ def random_arrays(rng: np.random.Generator, m: int, n: int, *, area: float = 20.
         decay=sym(1.0, 3.0),
         single_p_min=rng.uniform(0.0, 0.3, n),
         need=np.full(n, 2) if need is None else need,
+        vanish=np.full(n, np.inf),
     )
 
 
@@ -517,3 +518,19 @@ def test_remap_routes_follows_members() -> None:
     target_map = np.array([0, -1, 1, 2, 3])  # old target 1 is gone, the rest shift down
     out = remap_routes(prev_teams, prev_routes, np.array([[2, 3], [0, 1]]), target_map)
     assert out[0].tolist() == [2, 1, -1] and out[1].tolist() == [3, 0, -1]
+
+
+def test_vanished_targets_are_worth_nothing_in_the_plan() -> None:
+    """A visit at or after a target's disappearance adds 0 to the plan value; the visits after
+    it are timed as if the team went there (it does not know better in the model), and a
+    target that vanishes after the capture is unaffected."""
+    rng = np.random.default_rng(11)
+    a = random_arrays(rng, 2, 3, mission_time=1e6)
+    teams = np.array([[0, 1]], dtype=np.int64)
+    routes = np.array([[0, 1, 2]], dtype=np.int64)
+    full = plan_value(a, teams, routes)
+    alone = plan_value(a, teams, np.array([[0, -1, -1]], dtype=np.int64))
+    late = plan_value(a._replace(vanish=np.array([1e6, 1e6, 1e6])), teams, routes)
+    gone = plan_value(a._replace(vanish=np.array([0.0, 1e6, 1e6])), teams, routes)
+    assert late == full
+    assert close(gone, full - alone) and gone < full
