@@ -9,6 +9,12 @@ parameters (``my_family.toml``) or derives a family from a registered one
 (``m4n16:targets=20,mission_time=300``), and `family_spec` / `family_from_spec` carry a family's
 resolved parameters as JSON text, which is what sweep tasks send to Dask workers and what sweep
 rows record.
+
+The rest of the mission model (moving and vanishing targets, teams of b per target, vehicles
+that join, and what the controller knows of target motion) is drawn by optional parameters that
+default to "none of it": every family that does not set them draws exactly the scenario it drew
+before they existed, from the same generator stream (their draws come after all earlier ones,
+and only when set).
 """
 
 from __future__ import annotations
@@ -70,6 +76,37 @@ class Family:
         Capture parameters (5)/(12).
     commit_range : float
         r of (13).
+    moving : float
+        Fraction of the targets that move (``round(moving * targets)``, halves up, chosen
+        uniformly); default 0.
+    move_speed : tuple of float
+        Range of a moving target's speed as a fraction of the vehicle ``speed`` (uniform); its
+        direction is uniform on [0, 2 pi).
+    move_path : float
+        Fraction of the moving targets that follow a waypoint path (2 or 3 legs, each with its
+        own direction and speed) instead of a constant velocity; default 0.
+    path_leg : tuple of float
+        Range of the duration of each leg of a path (uniform); the first leg starts when the
+        target appears, and the target stays at the last waypoint.
+    vanishing : float
+        Fraction of the targets that disappear unvisited at ``disappears_at``; default 0.
+    vanish_after : tuple of float
+        Range of ``disappears_at - appears_at`` (uniform, > 0). The default is shorter than the
+        default deadlines, so that a target vanishes while it is still worth its full reward:
+        a target that vanishes well after its deadline has lost most of its reward anyway (on
+        four m4n16 missions, lifetimes drawn in [20, 100] cost under 1 % of the reward).
+    team_size : int
+        b: vehicles needed for a capture (>= 2, at most ``vehicles``); default 2.
+    team_fraction : float
+        Fraction of the targets that need ``team_size`` vehicles (the rest need 2); 1 (the
+        default) writes it as the scenario's ``team_size``, less as each chosen target's.
+    joining : int
+        How many vehicles join during the mission (chosen among those that do not fail);
+        default 0.
+    join_window : tuple of float
+        Range of the joining vehicles' ``appears_at`` (uniform).
+    target_motion : str
+        ``controller.target_motion``: ``"observed"`` (the default) or ``"known"``.
     """
 
     name: str = "random"
@@ -92,6 +129,17 @@ class Family:
     p_min: float = 0.0
     decay: float = 2.0
     commit_range: float = 0.3
+    moving: float = 0.0
+    move_speed: tuple[float, float] = (0.2, 0.5)
+    move_path: float = 0.0
+    path_leg: tuple[float, float] = (20.0, 60.0)
+    vanishing: float = 0.0
+    vanish_after: tuple[float, float] = (5.0, 30.0)
+    team_size: int = 2
+    team_fraction: float = 1.0
+    joining: int = 0
+    join_window: tuple[float, float] = (10.0, 60.0)
+    target_motion: str = "observed"
 
     def __post_init__(self) -> None:
         checks = [
@@ -105,6 +153,21 @@ class Family:
             (0 < self.deadline[0] <= self.deadline[1], "deadline range must be 0 < low <= high"),
             (0 <= self.appear_window[0] <= self.appear_window[1], "bad appear_window"),
             (0 <= self.fail_window[0] <= self.fail_window[1], "bad fail_window"),
+            *(_fraction_check(self, key) for key in _FRACTIONS),
+            (0 < self.move_speed[0] <= self.move_speed[1],
+             "move_speed range must be 0 < low <= high"),
+            (0 < self.path_leg[0] <= self.path_leg[1], "path_leg range must be 0 < low <= high"),
+            (0 < self.vanish_after[0] <= self.vanish_after[1],
+             "vanish_after range must be 0 < low <= high"),
+            (2 <= self.team_size <= max(self.vehicles, 2),
+             f"team_size must be in [2, vehicles = {self.vehicles}], got {self.team_size}"),
+            (0 <= self.joining <= self.vehicles - self.failures,
+             f"joining must be in [0, vehicles - failures = {self.vehicles - self.failures}] "
+             f"(a vehicle joins or fails, not both), got {self.joining}"),
+            (0 <= self.join_window[0] <= self.join_window[1],
+             "join_window range must be 0 <= low <= high"),
+            (self.target_motion in ("observed", "known"),
+             f"target_motion must be 'observed' or 'known', got {self.target_motion!r}"),
         ]
         for ok, message in checks:
             if not ok:
@@ -150,17 +213,97 @@ class Family:
              "size": self.size, "appears_at": round(float(appears[j]), 6)}
             for j in range(self.targets)
         ]
-        return {
+        controller: dict[str, Any] = {"commit_range": self.commit_range}
+        doc: dict[str, Any] = {
             "format": FORMAT,
             "name": f"{self.name}-s{seed}",
-            "description": f"family {self.name} ({asdict(self)}), seed {seed}",
+            "description": f"family {self.name} ({self._described()}), seed {seed}",
             "mission_time": self.mission_time,
             "vehicles": vehicles,
             "targets": targets,
             "capture": {"d_star": self.d_star, "p_max": self.p_max, "p_min": self.p_min,
                         "decay": self.decay},
-            "controller": {"commit_range": self.commit_range},
+            "controller": controller,
         }
+        # The rest of the model, drawn after everything above and only when asked for, so that
+        # a family without these features draws the same numbers as before they existed.
+        self._draw_motion(rng, targets)
+        self._draw_vanishing(rng, targets)
+        self._draw_teams(rng, targets, doc)
+        self._draw_joins(rng, vehicles, set(fails))
+        if self.target_motion != "observed":
+            controller["target_motion"] = self.target_motion
+        return doc
+
+    def _described(self) -> str:
+        """The parameters for the description: every original one, and the model's if set."""
+        params = {k: v for k, v in asdict(self).items()
+                  if k not in _MODEL_DEFAULTS or v != _MODEL_DEFAULTS[k]}
+        return str(params)
+
+    def _draw_motion(self, rng: np.random.Generator, targets: list[dict[str, Any]]) -> None:
+        """Set ``motion`` on the moving targets: constant velocities, then waypoint paths."""
+        count = _share(self.moving, self.targets)
+        if not count:
+            return
+        idx = rng.choice(self.targets, size=count, replace=False)
+        n_path = _share(self.move_path, count)
+        for k, j in enumerate(idx):
+            t = targets[int(j)]
+            if k >= n_path:
+                t["motion"] = {"velocity": self._velocity(rng)}
+                continue
+            legs = int(rng.integers(2, 4))  # 2 or 3 waypoints
+            time, point = float(t["appears_at"]), np.array(t["position"], dtype=float)
+            path = []
+            for _ in range(legs):
+                duration = float(rng.uniform(*self.path_leg))
+                point = point + np.array(self._velocity(rng)) * duration
+                time = round(time + duration, 6)
+                path.append({"time": time, "position": _round(point)})
+            t["motion"] = {"path": path}
+
+    def _velocity(self, rng: np.random.Generator) -> list[float]:
+        """A velocity of uniform direction and speed in ``move_speed`` x the vehicle speed."""
+        speed = float(rng.uniform(*self.move_speed)) * self.speed
+        angle = float(rng.uniform(0.0, 2.0 * math.pi))
+        return _round(np.array([speed * math.cos(angle), speed * math.sin(angle)]))
+
+    def _draw_vanishing(self, rng: np.random.Generator, targets: list[dict[str, Any]]) -> None:
+        """Set ``disappears_at`` (appearance + a draw of ``vanish_after``) on the chosen ones."""
+        count = _share(self.vanishing, self.targets)
+        if not count:
+            return
+        idx = rng.choice(self.targets, size=count, replace=False)
+        lives = rng.uniform(*self.vanish_after, size=count)
+        for j, life in zip(idx, lives, strict=True):
+            t = targets[int(j)]
+            t["disappears_at"] = round(t["appears_at"] + float(life), 6)
+
+    def _draw_teams(self, rng: np.random.Generator, targets: list[dict[str, Any]],
+                    doc: dict[str, Any]) -> None:
+        """b: the scenario's ``team_size`` for all targets, or each chosen target's."""
+        if self.team_size == 2:
+            return
+        if self.team_fraction >= 1.0:
+            doc["team_size"] = self.team_size
+            return
+        count = _share(self.team_fraction, self.targets)
+        if not count:
+            return
+        for j in rng.choice(self.targets, size=count, replace=False):
+            targets[int(j)]["team_size"] = self.team_size
+
+    def _draw_joins(self, rng: np.random.Generator, vehicles: list[dict[str, Any]],
+                    failing: set[int]) -> None:
+        """Set ``appears_at`` on ``joining`` vehicles chosen among those that do not fail."""
+        if not self.joining:
+            return
+        pool = [i for i in range(self.vehicles) if i not in failing]
+        idx = rng.choice(pool, size=self.joining, replace=False)
+        times = rng.uniform(*self.join_window, size=self.joining)
+        for i, t in zip(idx, times, strict=True):
+            vehicles[int(i)]["appears_at"] = round(float(t), 6)
 
     def generate(self, seed: int) -> Scenario:
         """Draw the scenario for ``seed``.
@@ -176,6 +319,31 @@ class Family:
             The validated scenario.
         """
         return parse(self.document(seed))
+
+
+_FRACTIONS = ("moving", "move_path", "vanishing", "team_fraction")
+# The mission-model parameters and their defaults ("none of it"): left out of the description
+# and of `family_spec` when at their default, so earlier families' scenarios and hashes stay.
+_MODEL_DEFAULTS: dict[str, Any] = {
+    f.name: f.default for f in dataclasses.fields(Family)
+    if f.name in ("moving", "move_speed", "move_path", "path_leg", "vanishing", "vanish_after",
+                  "team_size", "team_fraction", "joining", "join_window", "target_motion")
+}
+
+
+MODEL_PARAMETERS: tuple[str, ...] = tuple(_MODEL_DEFAULTS)
+"""The mission-model parameters of `Family`: a family that differs from another only in these
+draws the same vehicles and targets from the same seed, with the features added."""
+
+
+def _fraction_check(family: Family, key: str) -> tuple[bool, str]:
+    value = getattr(family, key)
+    return (0.0 <= value <= 1.0, f"{key} must be a fraction in [0, 1], got {value:g}")
+
+
+def _share(fraction: float, n: int) -> int:
+    """``round(fraction * n)`` with halves rounded up (not to even)."""
+    return math.floor(fraction * n + 0.5)
 
 
 def _round(p: np.ndarray) -> list[float]:
@@ -210,6 +378,18 @@ for _m, _n in ((4, 16), (10, 50), (50, 200)):
         _fam = _team(_m, _n, _suffix)
         FAMILIES[_fam.name] = _fam
 
+# The rest of the mission model at m4n16 scale (area 20 sqrt(N/4), T = 400).
+_MODEL_FAMILIES: dict[str, tuple[int, dict[str, Any]]] = {
+    "m4n16-moving": (4, {"moving": 0.5, "move_speed": (0.2, 0.5)}),
+    "m4n16-moving-known": (4, {"moving": 0.5, "move_speed": (0.2, 0.5),
+                               "target_motion": "known"}),
+    "m6n16-b3": (6, {"team_size": 3}),
+    "m4n16-vanishing": (4, {"vanishing": 0.25}),
+    "m4n16-joining": (4, {"joining": 2, "join_window": (10.0, 60.0)}),
+}
+for _name, (_m, _extra) in _MODEL_FAMILIES.items():
+    FAMILIES[_name] = dataclasses.replace(_team(_m, 16), name=_name, **_extra)
+
 # Families renamed since sweep files were written under the old name: the old name still loads
 # (with the old name, so that scenario names and resumed sweeps stay the same).
 FAMILY_ALIASES: dict[str, str] = {"m2n6-emerging-failures": "m3n6-emerging-failures"}
@@ -238,8 +418,10 @@ def get_family(name: str) -> Family:
 
 # -- a researcher's own families: TOML files, overrides, specs --------------------------------
 
-_INTS = ("vehicles", "targets", "emerging", "failures")
-_RANGES = ("reward", "deadline", "appear_window", "fail_window")
+_INTS = ("vehicles", "targets", "emerging", "failures", "team_size", "joining")
+_RANGES = ("reward", "deadline", "appear_window", "fail_window", "move_speed", "path_leg",
+           "vanish_after", "join_window")
+_STRINGS = ("target_motion",)
 PARAMETERS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Family))
 """Every `Family` parameter, in declaration order (what a family file may set)."""
 
@@ -271,9 +453,18 @@ def family_spec(family: Family) -> str:
     Returns
     -------
     str
-        JSON with sorted keys; `family_from_spec` rebuilds an equal `Family` from it.
+        JSON with sorted keys; `family_from_spec` rebuilds an equal `Family` from it. The
+        mission-model parameters (``moving`` ... ``target_motion``) are left out at their
+        defaults, so a family that does not use them has the spec (and `family_digest`) it had
+        before they existed.
     """
-    return json.dumps(family_params(family), sort_keys=True, allow_nan=False)
+    params = {k: v for k, v in family_params(family).items()
+              if k not in _MODEL_DEFAULTS or v != _spec_value(_MODEL_DEFAULTS[k])}
+    return json.dumps(params, sort_keys=True, allow_nan=False)
+
+
+def _spec_value(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple) else value
 
 
 def family_from_spec(spec: str | Mapping[str, Any]) -> Family:
@@ -336,8 +527,10 @@ def resolve_family(text: str) -> Family:
     text : str
         ``NAME`` (a key of `FAMILIES`), ``NAME:key=value,key=value`` (that family with some
         parameters changed, named by the whole string) or ``FILE.toml`` (`load_family_file`).
-        A range parameter (``reward``, ``deadline``, ``appear_window``, ``fail_window``) is
-        overridden as ``low..high``, or as one number for both ends.
+        A range parameter (``reward``, ``deadline``, ``appear_window``, ``fail_window``,
+        ``move_speed``, ``path_leg``, ``vanish_after``, ``join_window``) is overridden as
+        ``low..high``, or as one number for both ends; ``target_motion`` as a bare word
+        (``target_motion=known``).
 
     Returns
     -------
@@ -429,6 +622,8 @@ def _unknown_parameter(key: str) -> str:
 
 def _from_text(raw: str, key: str, where: str) -> Any:
     """Convert an override's text by the parameter's type (validated by `_validated`)."""
+    if key in _STRINGS:
+        return raw
     try:
         if key in _INTS:
             return int(raw)
@@ -468,6 +663,10 @@ def _typed(value: Any, key: str, where: str) -> Any:
     if key == "name":
         if not isinstance(value, str) or not value.strip():
             raise OptionError(f"{what}: must be a non-empty string, got {value!r}")
+        return value
+    if key in _STRINGS:
+        if not isinstance(value, str):
+            raise OptionError(f"{what}: must be a string, got {value!r}")
         return value
     if key in _RANGES:
         if (not isinstance(value, (list, tuple)) or len(value) != 2
