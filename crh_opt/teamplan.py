@@ -18,9 +18,9 @@ within d*, the helpers being the b_j - 1 other members ready first, member i rea
 has exactly b_j). So the capture is at ``tau = max(a_l, max_{helpers} c_i)`` and is worth
 ``R_j(tau) * min_{helpers} p_max_j(l, i)``; a team of fewer than b_j members (one member, say)
 captures on arrival, ``tau = a_l``, worth ``R_j(tau) * single_p_min_j``. A capture at or after
-the target's disappearance (``vanish``) is worth 0 (the members still go there). Spare members (a third
-member of a pair's team, which the simulator's capture does not need) fly to y_j as well and
-are available from max(a_i, tau). A capture with ``tau > T``
+the target's disappearance (``vanish``) is worth 0 (the members still go there). Spare members
+(a third member of a pair's team, which the simulator's capture does not need) fly to y_j as
+well and are available from max(a_i, tau). A capture with ``tau > T``
 (``mission_time``) is worth 0 and the route stops counting there (later captures would be later
 still). After a capture every member is at y_j, available from ``max(a_i, tau)`` (the lead from
 tau), and the next target's leg starts from there. The plan value is the sum over teams of these
