@@ -3,10 +3,13 @@
 ``p(d) = p_max`` for ``d < d_star``; otherwise
 ``p(d) = p_min + (p_max - p_min) * exp(-decay * (d - d_star))``, so that g(d_star) = p_max and
 g(inf) = p_min. With ``p_min = 0`` this is exactly the paper's (12). The step model of the bounds,
-``p_step(d) = p_max if d < d_star else p_min``, is `step_probability`.
+``p_step(d) = p_max if d < d_star else p_min``, is `step_probability`. Who captures with a
+lead, the proximity set Z_j^b, is `helpers_of` (the simulator's rule, shared by the baselines).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -67,3 +70,36 @@ def step_probability(
     """
     d = np.asarray(d, dtype=float)
     return np.where(d < np.asarray(d_star, dtype=float), p_max, p_min).astype(float)
+
+
+def helpers_of(others: Sequence[int], dist: np.ndarray, speeds: np.ndarray,
+               need: int) -> tuple[list[int], int]:
+    """The simulator's helpers of a lead among ``others``, and the one that sets p.
+
+    Parameters
+    ----------
+    others : sequence of int
+        Candidate helpers, in priority order for ties.
+    dist : numpy.ndarray
+        Distance of each vehicle to the target, indexed like ``others``' values.
+    speeds : numpy.ndarray
+        Speeds, indexed the same way.
+    need : int
+        b_j: the lead and ``need - 1`` helpers.
+
+    Returns
+    -------
+    tuple
+        The ``need - 1`` helpers nearest by travel time (stable order), and the farthest of
+        them by distance (the first of equals); ``([], -1)`` if there are too few.
+    """
+    cand = list(others)
+    if len(cand) < need - 1:
+        return [], -1
+    order = sorted(range(len(cand)), key=lambda k: (dist[cand[k]] / speeds[cand[k]], k))
+    helpers = [cand[k] for k in order[: need - 1]]
+    far = helpers[0]
+    for h in helpers[1:]:
+        if dist[h] > dist[far]:
+            far = h
+    return helpers, far

@@ -307,9 +307,9 @@ def target_positions(scenario: Scenario, state: MissionState, target_index: np.n
     y = np.array(now)
     for _ in range(4):
         gap = np.hypot(*(y[None, :, :] - positions[:, None, :]).transpose(2, 0, 1))
-        t_hit = state.time + (gap / speeds[:, None]).min(axis=0)
-        y = np.array([scenario.target_positions_at(float(t))[j] for t, j in zip(t_hit, tj,
-                                                                             strict=True)])
+        t_hit = np.full(len(scenario.targets), float(state.time))
+        t_hit[tj] += (gap / speeds[:, None]).min(axis=0)
+        y = scenario.target_positions_at(t_hit)[tj]
     return y
 
 

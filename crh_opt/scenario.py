@@ -289,29 +289,29 @@ class Scenario:
         # A static target's or a constant-velocity target's one segment is anchored at time 0.
         return (_frozen(s_arr), _frozen(p_arr), _frozen(v_arr), _frozen(anchor))
 
-    def _segment_index(self, t: float) -> np.ndarray:
+    def _segment_index(self, t: float | np.ndarray) -> np.ndarray:
         starts = self._segments[0]
-        return np.maximum((starts <= t).sum(axis=1) - 1, 0)
+        return np.maximum((starts <= np.reshape(t, (-1, 1))).sum(axis=1) - 1, 0)
 
-    def target_positions_at(self, t: float) -> np.ndarray:
+    def target_positions_at(self, t: float | np.ndarray) -> np.ndarray:
         """Every target's position at time ``t``, shape (N, 2) (moving targets: `Motion`).
 
         Parameters
         ----------
-        t : float
-            Mission time.
+        t : float or numpy.ndarray
+            Mission time, or one time per target, shape (N,).
 
         Returns
         -------
         numpy.ndarray
-            Positions; equal to `target_positions` for static targets.
+            Positions (target j at ``t`` or ``t[j]``); `target_positions` for static targets.
         """
         if not self.moving:
             return self.target_positions
         _starts, points, vels, anchor = self._segments
         k = self._segment_index(t)
         j = np.arange(len(self.targets))
-        return points[j, k] + vels[j, k] * (t - anchor[j, k])[:, None]
+        return points[j, k] + vels[j, k] * (np.asarray(t, dtype=float) - anchor[j, k])[:, None]
 
     def target_velocities_at(self, t: float) -> np.ndarray:
         """Every target's velocity on its segment at ``t`` (the segment starting at t), (N, 2).

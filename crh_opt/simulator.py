@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from crh_opt.capture import capture_probability
+from crh_opt.capture import capture_probability, helpers_of
 from crh_opt.controller import Decision, Policy
 from crh_opt.errors import is_interrupt
 from crh_opt.geometry import first_entry_times
@@ -317,11 +317,8 @@ class _Mission:
         b = int(self.team_sizes[j])
         r = float(reward(self.t, self.r_max[j], self.deadline[j], self.alpha[j], self.beta[j]))
         team: tuple[str, ...] = ()
-        if others.size >= b - 1:
-            # A stable sort by travel time: ties go to the vehicle listed first.
-            helpers = others[np.argsort(dist[others] / self.speeds[others], kind="stable")][: b - 1]
-            # p is set by the farthest helper (argmax: the first of equals, nearest in time).
-            helper = int(helpers[np.argmax(dist[helpers])]) if b > 2 else int(helpers[0])
+        helpers, helper = helpers_of([int(i) for i in others], dist, self.speeds, b)
+        if helpers:
             d = float(dist[helper])
             p = float(
                 capture_probability(

@@ -291,7 +291,7 @@ def latex(rows: Sequence[dict[str, Any]], note: str | None = None) -> str:
                          + r" \\")
     else:
         width = len(GROUP_COLUMNS)
-        spans = " & ".join(rf"\multicolumn{{{width}}}{{c}}{{{_tex(f)}}}" for f in groups)
+        spans = " & ".join(rf"\multicolumn{{{width}}}{{c}}{{{tex_escape(f)}}}" for f in groups)
         rules = " ".join(rf"\cmidrule(lr){{{4 + i * width}-{3 + (i + 1) * width}}}"
                          for i in range(len(groups)))
         lines += [r"\begin{tabular}{lrr" + "r" * (width * len(groups)) + "}", r"\toprule",
@@ -300,18 +300,31 @@ def latex(rows: Sequence[dict[str, Any]], note: str | None = None) -> str:
                   + " & ".join(["CRH reward & ratio & CRH time & ratio"] * len(groups))
                   + r" \\", r"\midrule"]
         for r in rows:
-            cells = [_tex(str(r["scenario"])), _cell(r["bound"]), _cell(r["time_lower_bound"])]
+            cells = [tex_escape(str(r["scenario"])), _cell(r["bound"]),
+                     _cell(r["time_lower_bound"])]
             for f in groups:
                 cells += [_cell(r["formulations"][f][k]) for k, _ in GROUP_COLUMNS]
             lines.append(" & ".join(cells) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}",
               r"\caption{Comparison between the CRH controller and approximate bounds."
-              + ("" if note is None else f" {_tex(note)}") + "}",
+              + ("" if note is None else f" {tex_escape(note)}") + "}",
               r"\end{table}"]
     return "\n".join(lines) + "\n"
 
 
-def _tex(text: str) -> str:
+def tex_escape(text: str) -> str:
+    """Escape LaTeX's special characters in ``text`` (for table cells and captions).
+
+    Parameters
+    ----------
+    text : str
+        Plain text.
+
+    Returns
+    -------
+    str
+        The text, safe inside a LaTeX document.
+    """
     table = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
              "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
              "^": r"\textasciicircum{}"}

@@ -11,8 +11,8 @@
   (alive, active) masks, which change at captures, appearances, disappearances, failures and
   joins, and, when targets move, each target's next change of course, which changes exactly at
   a ``course_change`` event. Scenarios without moving targets keep the two-mask key.
-- *Who captures* (`helpers_of`): the simulator's Z_j^b, the b_j - 1 others nearest by travel
-  time (stable order), p from the farthest of them.
+- *Who captures* (`helpers_of`, from `crh_opt.capture`): the simulator's own Z_j^b, the
+  b_j - 1 others nearest by travel time (stable order), p from the farthest of them.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from crh_opt.capture import helpers_of as helpers_of  # the simulator's Z_j^b
 from crh_opt.problem import target_positions
 from crh_opt.scenario import Scenario
 from crh_opt.state import MissionState
@@ -127,36 +128,3 @@ def moving_now(scenario: Scenario, state: MissionState, targets: Sequence[int]) 
         return False
     v = scenario.target_velocities_at(float(state.time))[np.asarray(list(targets), dtype=int)]
     return bool(np.any(v != 0.0))
-
-
-def helpers_of(others: Sequence[int], dist: np.ndarray, speeds: np.ndarray,
-               need: int) -> tuple[list[int], int]:
-    """The simulator's helpers of a lead among ``others``, and the one that sets p.
-
-    Parameters
-    ----------
-    others : sequence of int
-        Candidate helpers, in priority order for ties.
-    dist : numpy.ndarray
-        Distance of each vehicle to the target, indexed like ``others``' values.
-    speeds : numpy.ndarray
-        Speeds, indexed the same way.
-    need : int
-        b_j: the lead and ``need - 1`` helpers.
-
-    Returns
-    -------
-    tuple
-        The ``need - 1`` helpers nearest by travel time (stable order), and the farthest of
-        them by distance (the first of equals); ``([], -1)`` if there are too few.
-    """
-    cand = list(others)
-    if len(cand) < need - 1:
-        return [], -1
-    order = sorted(range(len(cand)), key=lambda k: (dist[cand[k]] / speeds[cand[k]], k))
-    helpers = [cand[k] for k in order[: need - 1]]
-    far = helpers[0]
-    for h in helpers[1:]:
-        if dist[h] > dist[far]:
-            far = h
-    return helpers, far

@@ -12,6 +12,7 @@ from typing import Any
 
 from crh_opt.commands.common import dumps, emit, seed_value
 from crh_opt.compare import AXES, CompareError, Comparison, Run
+from crh_opt.table import tex_escape
 
 FORMATS = ("markdown", "latex", "csv", "json")
 BOOKTABS_NOTE = r"% needs \usepackage{booktabs} in the preamble"
@@ -325,13 +326,6 @@ def markdown(c: Comparison, inputs: Sequence[str], seed: int) -> str:
     return "\n".join(lines)
 
 
-def _tex(text: str) -> str:
-    table = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
-             "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
-             "^": r"\textasciicircum{}"}
-    return "".join(table.get(ch, ch) for ch in text)
-
-
 def latex(c: Comparison, inputs: Sequence[str], seed: int) -> str:
     """The comparison as a booktabs LaTeX table (a comment says it needs booktabs).
 
@@ -352,17 +346,19 @@ def latex(c: Comparison, inputs: Sequence[str], seed: int) -> str:
     ci = f"{100 * c.confidence:g}" + r"\% CI"
     lines = [BOOKTABS_NOTE, *(f"% {s}" for s in _settings(c, inputs, seed)),
              r"\begin{table}[t]", r"\centering", r"\begin{tabular}{lrrrrrlrrrrr}", r"\toprule",
-             rf"Method & $n$ & Dropped & {_tex(c.baseline)} & Method & $\Delta$ mean & {ci} & "
+             rf"Method & $n$ & Dropped & {tex_escape(c.baseline)} & Method & $\Delta$ mean & "
+             rf"{ci} & "
              r"Wins & Ties & Losses & Wilcoxon $p$ & Ratio \\", r"\midrule"]
     for p in c.pairs:
-        cells = [_tex(p.method), str(p.n), str(p.dropped), _f(p.mean_baseline),
+        cells = [tex_escape(p.method), str(p.n), str(p.dropped), _f(p.mean_baseline),
                  _f(p.mean_method), _f(p.mean_difference), _ci(p.ci_low, p.ci_high),
                  str(p.wins), str(p.ties), str(p.losses), _p(p.p_value), _f(p.mean_ratio)]
         lines.append(" & ".join(cells) + r" \\")
     caption = (f"Paired comparison of {c.metric} against {c.baseline} over {c.missions} "
                "missions: mean difference (method minus baseline) with a bootstrap confidence "
                "interval, wins, ties and losses, Wilcoxon signed-rank p-value and mean ratio.")
-    lines += [r"\bottomrule", r"\end{tabular}", rf"\caption{{{_tex(caption)}}}", r"\end{table}"]
+    lines += [r"\bottomrule", r"\end{tabular}", rf"\caption{{{tex_escape(caption)}}}",
+              r"\end{table}"]
     lines += [f"% {n}" for n in notes(c)]
     return "\n".join(lines) + "\n"
 
