@@ -41,8 +41,21 @@ AREA = 20.0
 TARGETS = {
     "exhaustive N=8, M=2": ("exhaustive", 8, 2, 2.0),
     "exhaustive N=10, M=2": ("exhaustive", 10, 2, 60.0),
+    "exhaustive N=14, M=2 (median)": ("exhaustive", 14, 2, 60.0),
+    "exhaustive N=10, M=3 (median)": ("exhaustive", 10, 3, 60.0),
     "assignment N=200, M=10": ("assignment", 200, 10, 10.0),
 }
+# Quality targets: (summary key, limit, "max" for an upper limit / "min" for a lower one, N
+# range of the groups it is judged on).
+QUALITY = {
+    "route bound / exact optimum, median, each size where exhaustive runs <= 1.05":
+        ("route_over_exhaustive_median", 1.05, "max"),
+    "time lower bound / exact minimum completion, median, each size with N <= 10 >= 0.8":
+        ("time_lb_over_min_completion_median", 0.8, "min"),
+    "time lower bound never above the exact minimum completion (max <= 1)":
+        ("time_lb_over_min_completion_max", 1.0 + 1e-9, "max"),
+}
+STEP = ["exhaustive", "assignment", "lp", "route"]
 
 
 def mission(rng: np.random.Generator, n: int, m: int) -> dict[str, Any]:
@@ -121,11 +134,12 @@ def run_instance(model: StepModel, methods: list[str], repeats: int,
             row[name]["unpruned_sequences"] = float(sequence_count(model.num_targets,
                                                                    model.num_vehicles))
         row["time_lower_bound"] = res.time_lower_bound
-    # Every method shares one heuristic sequence per model (the exhaustive incumbent too).
-    feas = shared["feasible"]
-    row["feasible_value"] = feas.value
-    row["feasible_completion_time"] = feas.completion_time
-    row["feasible_s"] = feas.elapsed_s
+    # Every method shares one heuristic sequence per model (the exhaustive incumbent too); a
+    # model every method refuses (moving targets) has none.
+    feas = shared.get("feasible")
+    row["feasible_value"] = None if feas is None else feas.value
+    row["feasible_completion_time"] = None if feas is None else feas.completion_time
+    row["feasible_s"] = None if feas is None else feas.elapsed_s
     return row
 
 
@@ -251,14 +265,16 @@ def main(argv: list[str] | None = None) -> int:
     quick = args.quick
     # (N, M, instances, repeats, methods)
     plan: list[tuple[int, int, int, int, list[str]]] = [
-        (4, 2, 10, 3, ["exhaustive", "assignment", "lp"]),
-        (6, 2, 10, 3, ["exhaustive", "assignment", "lp"]),
-        (8, 2, 10, 3, ["exhaustive", "assignment", "lp"]),
-        (10, 2, 10, 3, ["exhaustive", "assignment", "lp"]),
-        (12, 2, 6, 1, ["exhaustive", "assignment", "lp"]),
-        (6, 3, 6, 1, ["exhaustive", "assignment", "lp"]),
-        (8, 3, 4, 1, ["exhaustive", "assignment", "lp"]),
-        (20, 2, 5, 1, ["assignment", "lp"]),
+        (4, 2, 10, 3, STEP),
+        (6, 2, 10, 3, STEP),
+        (8, 2, 10, 3, STEP),
+        (10, 2, 10, 1, STEP),
+        (12, 2, 6, 1, STEP),
+        (14, 2, 5, 1, ["exhaustive", "assignment", "lp"]),
+        (6, 3, 6, 1, STEP),
+        (8, 3, 4, 1, STEP),
+        (10, 3, 5, 1, ["exhaustive", "assignment", "lp"]),
+        (20, 2, 5, 1, ["assignment", "lp", "route"]),
         (50, 2, 4, 1, ["assignment", "lp"]),
         (50, 10, 3, 1, ["assignment", "lp"]),
         (100, 4, 3, 1, ["assignment", "lp"]),
@@ -291,12 +307,19 @@ def main(argv: list[str] | None = None) -> int:
         row = run_instance(model, ["exhaustive", "assignment", "lp"], 1, options)
         row["scenario"] = sc.name
         row["excluded"] = list(model.excluded_targets)
+        cert = compute_bound(sc, "certified")
+        row["certified"] = {"bound": cert.bound, "status": cert.status,
+                            "elapsed_s": cert.elapsed_s}
         shipped.append(row)
         print(f"{sc.name}: " + ", ".join(
             f"{k} {fmt(row[k]['bound'], 7)} ({fmt(row[k]['elapsed_s'])} s)"
             for k in ("exhaustive", "assignment", "lp")), flush=True)
     total_s = time.perf_counter() - started
     targets = evaluate_targets(groups)
+    quality = evaluate_quality(groups)
+    for t in quality:
+        print(f"target {t['name']}: worst {fmt(t['worst'])} at N={t['worst_n']}, "
+              f"M={t['worst_m']}: {'met' if t['met'] else 'NOT met'}")
     for t in targets:
         print(f"target {t['name']}: median {fmt(t['median_s'])} s, max {fmt(t['max_s'])} s "
               f"(limit {t['limit_s']:g} s): {'met' if t['met'] else 'NOT met'}")
@@ -305,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
         "total_s": total_s, "machine": {"python": platform.python_version(),
                                         "platform": platform.platform(),
                                         "processor": platform.processor()},
-        "targets": targets, "groups": groups, "shipped": shipped,
+        "targets": targets, "quality": quality, "groups": groups, "shipped": shipped,
     }
     out = Path(args.out)
     atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1, allow_nan=False))
@@ -375,6 +398,33 @@ def evaluate_targets(groups: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def evaluate_quality(groups: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The issue's quality targets on every group that measured them.
+
+    Parameters
+    ----------
+    groups : list of dict
+        The benchmark groups.
+
+    Returns
+    -------
+    list of dict
+        One entry per target: the worst group's figure, where it was, and whether it holds.
+    """
+    out = []
+    for name, (key, limit, kind) in QUALITY.items():
+        vals = [(g["summary"].get(key), g["n"], g["m"]) for g in groups
+                if g["summary"].get(key) is not None and (g["n"] <= 10 or "time" not in key)]
+        if not vals:
+            continue
+        worst = max(vals) if kind == "max" else min(vals)
+        met = worst[0] <= limit if kind == "max" else worst[0] >= limit
+        out.append({"name": name, "worst": worst[0], "worst_n": worst[1], "worst_m": worst[2],
+                    "met": met, "per_group": [{"n": n, "m": m, "value": v}
+                                              for v, n, m in vals]})
+    return out
+
+
 def markdown(doc: dict[str, Any]) -> str:
     """The Markdown report.
 
@@ -411,19 +461,26 @@ def markdown(doc: dict[str, Any]) -> str:
         lines.append(f"| {t['name']} | {t['limit_s']:g} | {t['median_s']:.3g} | "
                      f"{t['max_s']:.3g} | {t['instances']} | "
                      f"{'yes' if t['met'] else 'NO'} |")
+    lines += ["", "| quality target | worst group | where | met | per group (N, M: value) |",
+              "|---|---|---|---|---|"]
+    for t in doc.get("quality", []):
+        per = "; ".join(f"{g['n']},{g['m']}: {g['value']:.3f}" for g in t["per_group"])
+        lines.append(f"| {t['name']} | {t['worst']:.3f} | N={t['worst_n']}, M={t['worst_m']} "
+                     f"| {'yes' if t['met'] else 'NO'} | {per} |")
     lines += [
         "",
         "## Exhaustive search and the relaxations where it runs",
         "",
-        "Ratios are per instance, then median (max) over the instances. `asg/ex` and `lp/ex`: how",
-        "far each relaxation is above the exact optimum; `feas/ex`: the heuristic's value over",
-        "the optimum (min); `tlb/mct`: the spanning-tree time lower bound over the exact minimum",
-        "completion time (median; must be <= 1); nodes: partial sequences generated by branch",
+        "Ratios are per instance, then median (max) over the instances. `asg/ex`, `lp/ex`,",
+        "`route/ex`: how far each relaxation is above the exact optimum; `feas/ex`: the",
+        "heuristic's value over the optimum (min); `tlb/mct`: the time lower bound",
+        "(`bounds.timebound`) over the exact minimum completion time (median; must be <= 1);",
+        "nodes: partial sequences generated by branch",
         "and bound (both searches) against the unpruned count N! (M(M-1))^N.",
         "",
         "| N | M | inst. | exhaustive s, median (max) | nodes (median) | unpruned | "
-        "asg/ex | lp/ex | feas/ex min | tlb/mct | assignment s | lp s |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "asg/ex | lp/ex | route/ex | feas/ex min | tlb/mct | assignment s | lp s | route s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for g in doc["groups"]:
         s = g["summary"]
@@ -435,9 +492,12 @@ def markdown(doc: dict[str, Any]) -> str:
             f"{s['unpruned_sequences']:.3g} | {fmt(s['assignment_over_exhaustive_median'])} "
             f"({fmt(s['assignment_over_exhaustive_max'])}) | "
             f"{fmt(s['lp_over_exhaustive_median'])} ({fmt(s['lp_over_exhaustive_max'])}) | "
+            f"{fmt(s.get('route_over_exhaustive_median'))} "
+            f"({fmt(s.get('route_over_exhaustive_max'))}) | "
             f"{fmt(s['feasible_over_exhaustive_min'])} | "
             f"{fmt(s['time_lb_over_min_completion_median'])} | "
-            f"{s['assignment_median_s']:.3g} | {s['lp_median_s']:.3g} |")
+            f"{s['assignment_median_s']:.3g} | {s['lp_median_s']:.3g} | "
+            f"{fmt(s.get('route_median_s'))} |")
     lines += [
         "",
         "## Every size: bounds over a feasible sequence's value",
@@ -447,8 +507,8 @@ def markdown(doc: dict[str, Any]) -> str:
         "above it. `tlb/feas time`: time lower bound over the heuristic sequence's completion.",
         "",
         "| N | M | inst. | assignment s, median (max) | lp s, median (max) | "
-        "assignment/feas | lp/feas | exhaustive/feas | tlb/feas time |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "assignment/feas | lp/feas | route/feas | exhaustive/feas | tlb/feas time |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for g in doc["groups"]:
         s = g["summary"]
@@ -462,17 +522,21 @@ def markdown(doc: dict[str, Any]) -> str:
             f"({fmt(s['assignment_over_feasible_max'])}) | "
             + (f"{fmt(s['lp_over_feasible_median'])} ({fmt(s['lp_over_feasible_max'])})"
                if has_lp else "-") + " | "
+            + (f"{fmt(s['route_over_feasible_median'])} ({fmt(s['route_over_feasible_max'])})"
+               if "route" in g["methods"] else "-") + " | "
             + (f"{fmt(s['exhaustive_over_feasible_median'])}" if has_ex else "-") + " | "
             f"{fmt(s['time_lb_over_feasible_completion_median'])} |")
     lines += [
         "",
         "## Shipped scenarios",
         "",
-        "Targets appearing after t = 0 are not in any bound (column `excluded`).",
+        "Targets appearing after t = 0 are not in any step-model bound (column `excluded`);",
+        "the certified bound (`bounds.certified`, the simulator's model, every target known in",
+        "hindsight) is beside them: it bounds a different quantity, so it may be below them.",
         "",
         "| scenario | exhaustive | assignment | lp | completion of best | min completion | "
-        "time lower bound | exhaustive s | excluded |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "time lower bound | exhaustive s | excluded | certified | certified s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in doc["shipped"]:
         ex = r["exhaustive"]
@@ -480,7 +544,8 @@ def markdown(doc: dict[str, Any]) -> str:
             f"| {r['scenario']} | {fmt(ex['bound'], 7)} | {fmt(r['assignment']['bound'], 7)} | "
             f"{fmt(r['lp']['bound'], 7)} | {fmt(ex['completion_time_of_best'], 6)} | "
             f"{fmt(ex['min_completion_time'], 6)} | {fmt(r['time_lower_bound'], 6)} | "
-            f"{ex['elapsed_s']:.3g} | {', '.join(r['excluded']) or '-'} |")
+            f"{ex['elapsed_s']:.3g} | {', '.join(r['excluded']) or '-'} | "
+            f"{fmt(r['certified']['bound'], 7)} | {r['certified']['elapsed_s']:.3g} |")
     lines.append("")
     return "\n".join(lines)
 

@@ -13,10 +13,19 @@ children ordered most promising first:
   targets can add (the maximum-weight assignment of remaining targets to remaining visit
   positions, each position at its earliest possible time; derivation in
   `bounds.kernels.node_bounds`) falls below the incumbent. The first incumbent comes from
-  `bounds.feasible`.
+  `bounds.feasible`. A partial sequence is also dropped when another one reached the same state
+  (the same visited targets, the same vehicle positions, identical vehicles interchangeable) no
+  later and with no less reward (`bounds.kernels.memo`: the continuations of the two are the same
+  visits, shifted in time, and rewards do not grow with time).
 - *completion time*: a separate search, because pruning on reward says nothing about time: a node
-  is pruned when a lower bound on its last visit time (``max_j E_j`` and the spanning-tree bound
-  from the node's state) exceeds the earliest completion found so far.
+  is pruned when a lower bound on its last visit time (``max_j E_j``, the spanning-tree bound
+  from the node's state and, for two vehicles of equal speed, the separation tree and the
+  shortest Hamiltonian path less the separation) exceeds the earliest completion found so far.
+
+With two vehicles of equal speed, the separation argument (`bounds.kernels.node_bounds`: the
+vehicle that did not lead a visit stays within the vehicles' current separation of that visit's
+target) also raises the earliest times of the reward bound's visit positions. A child's bound is
+computed only as far as needed to prune it (the cheap part first).
 
 Pruning is exact (a relative slack of 1e-9 guards floating point), so it never changes either
 result; the tests check it against plain enumeration (``prune=False``).
@@ -47,6 +56,27 @@ from bounds.result import BoundResult, unsupported_status, with_model_status
 from bounds.timebound import completion_time_lower_bound
 
 CHECK_EVERY = 256
+# log2 of the reward search's dominance table slots (`bounds.kernels.memo`): at most this, and
+# no more than a model of N targets needs (`memo_bits`). 2**16 slots (4-5 MB at M <= 3) drop as
+# many partial sequences at N = 14, M = 2 as 2**20; the completion-time search runs without the
+# table (it drops few nodes there and costs more than it saves).
+MEMO_BITS = 16
+
+
+def memo_bits(num_targets: int) -> int:
+    """log2 of the reward search's dominance table for N targets: ``min(MEMO_BITS, 2 N + 2)``.
+
+    Parameters
+    ----------
+    num_targets : int
+        N.
+
+    Returns
+    -------
+    int
+        The table's log2 size.
+    """
+    return min(MEMO_BITS, 2 * num_targets + 2)
 
 
 def _stopped(stop: int, opts: ExhaustiveOptions, search: str) -> str:
@@ -149,11 +179,12 @@ def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
     if feas.limit == "time_limit":
         info["incumbent_not_reproducible"] = True
     arrays = model.kernel_arrays()
-    best, seq, leaves, nodes, stop = K.search(
+    best, seq, leaves, nodes, stop, dropped = K.search(
         arrays, 0, opts.prune, 2 if opts.prune else 0, feas.value, feas.kernel_sequence,
-        deadline, CHECK_EVERY, opts.max_nodes)
+        deadline, CHECK_EVERY, opts.max_nodes, memo_bits(n))
     reward_s = time.perf_counter() - started
-    info.update(reward_search_s=reward_s, reward_nodes=int(nodes), reward_sequences=int(leaves))
+    info.update(reward_search_s=reward_s, reward_nodes=int(nodes), reward_sequences=int(leaves),
+                reward_dominated=int(dropped))
     pairs = model.pairs
     visits = tuple(model.replay([(int(j), int(pairs[q, 0]), int(pairs[q, 1])) for j, q in seq]))
     value = float(best)
@@ -173,11 +204,12 @@ def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
         # The budget is shared: the time search gets what the reward search left (at least one
         # node, since 0 would mean no limit).
         left = max(opts.max_nodes - int(nodes), 1)
-        key, _tseq, tleaves, tnodes, tstop = K.search(
-            arrays, 1, opts.prune, 0, -t_inc, t_seq, deadline, CHECK_EVERY, left)
+        key, _tseq, tleaves, tnodes, tstop, tdropped = K.search(
+            arrays, 1, opts.prune, 0, -t_inc, t_seq, deadline, CHECK_EVERY, left, 0)
         evaluations += int(tleaves)
         info.update(time_search_s=time.perf_counter() - started - reward_s,
-                    time_nodes=int(tnodes), time_sequences=int(tleaves))
+                    time_nodes=int(tnodes), time_sequences=int(tleaves),
+                    time_dominated=int(tdropped))
         if tstop:
             status = (f"{_stopped(tstop, opts, 'the minimum-completion-time search')}; the "
                       f"reward bound is exact")

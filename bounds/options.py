@@ -8,6 +8,7 @@ one of them actually cut short says ``not reproducible`` in its status.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -195,6 +196,73 @@ class LPOptions:
                 raise OptionError(f"bound lp: {name} must be an integer >= 2, got {value!r}")
         if not isinstance(self.solver, str) or not self.solver:
             raise OptionError("bound lp: solver must be a cvxpy solver name")
+
+
+
+@dataclass(frozen=True)
+class CertifiedOptions:
+    """Options of the ``certified`` method (`bounds.certified`).
+
+    Every option trades time for tightness only: the bound is valid for every value.
+
+    Attributes
+    ----------
+    slots : int
+        Time slots K over ``[0, t_c)``; each transition may gain up to one slot length.
+    helper_levels : tuple of float
+        Fractions of ``D_j(0)`` at which the helper rings end, decreasing in (0, 1) (a string
+        ``"0.5/0.2/0.05"`` on the command line); the last one is what a far helper is credited
+        for free.
+    tail_tolerance : float
+        ``t_c`` is the first time the most left to collect falls below this fraction of the
+        total (visits after it are bounded as a tail).
+    max_iterations : int
+        Column generation iterations (work, not time: runs are deterministic).
+    gap_tolerance : float
+        Stop when the best Lagrangian value is within this fraction of the master LP's.
+    smoothing : float
+        Dual smoothing (Wentges) in [0, 1): price at ``a * best + (1 - a) * master``.
+    ng_size : int
+        Neighbours per target in the ng-route memory (0 to 6): more forbids more revisits, at
+        ``2^ng_size`` labels per node.
+    """
+
+    slots: int = 600
+    helper_levels: tuple[float, ...] = (0.5, 0.2, 0.05)
+    tail_tolerance: float = 1e-3
+    max_iterations: int = 300
+    gap_tolerance: float = 2e-3
+    smoothing: float = 0.5
+    ng_size: int = 3
+
+    def __post_init__(self) -> None:
+        owner = "bound certified"
+        positive_count(self.ng_size, "ng_size", owner, low=0)
+        if self.ng_size > 6:
+            raise OptionError(f"{owner}: ng_size must be at most 6, got {self.ng_size!r}")
+        positive_count(self.slots, "slots", owner, low=10)
+        positive_count(self.max_iterations, "max_iterations", owner)
+        levels = self.helper_levels
+        if isinstance(levels, str):
+            try:
+                levels = tuple(float(x) for x in levels.split("/") if x.strip())
+            except ValueError:
+                raise OptionError(f"{owner}: helper_levels must be fractions separated by '/', "
+                                  f"got {self.helper_levels!r}") from None
+        levels = tuple(float(x) for x in levels)
+        if any(not 0 < x < 1 for x in levels) or any(
+                b >= a for a, b in itertools.pairwise(levels)):
+            raise OptionError(f"{owner}: helper_levels must decrease within (0, 1), got "
+                              f"{levels!r}")
+        object.__setattr__(self, "helper_levels", levels)
+        for name, low_open, high in (("tail_tolerance", 0.0, 1.0), ("gap_tolerance", 0.0, 1.0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    low_open < value < high):
+                raise OptionError(f"{owner}: {name} must be in (0, 1), got {value!r}")
+        s = self.smoothing
+        if isinstance(s, bool) or not isinstance(s, (int, float)) or not 0 <= s < 1:
+            raise OptionError(f"{owner}: smoothing must be in [0, 1), got {s!r}")
 
 
 def build(cls: type[T], values: Mapping[str, Any] | None, method: str) -> T:

@@ -11,7 +11,8 @@ import importlib
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from bounds.options import AssignmentOptions, ExhaustiveOptions, LPOptions
+from bounds.options import AssignmentOptions, CertifiedOptions, ExhaustiveOptions, LPOptions
+from bounds.route import RouteOptions
 from crh_opt.plugins import BoundSpec
 
 if TYPE_CHECKING:
@@ -27,6 +28,16 @@ ASSIGNMENT = BoundSpec(AssignmentOptions, "bounds.registry:assignment",
                        "OR-Tools assignment relaxation, any N and M", STEP_MODEL)
 LP = BoundSpec(LPOptions, "bounds.registry:lp",
                "time-indexed LP relaxation with pair rows (cvxpy)", STEP_MODEL)
+ROUTE = BoundSpec(RouteOptions, "bounds.registry:route",
+                  "route relaxation: Lagrangian over label walks with helper regions (column "
+                  "generation); M <= 3, else the assignment bound", STEP_MODEL)
+
+CERTIFIED_MODEL = ("the simulator's exact model: continuous g, capture on entering the disk, any "
+                   "paths at the vehicles' speeds, emerging targets and failures known in "
+                   "hindsight; valid for every controller (moving targets unsupported)")
+CERTIFIED = BoundSpec(CertifiedOptions, "bounds.registry:certified",
+                      "certified bound: Lagrangian over relaxed vehicle paths (column "
+                      "generation, HiGHS)", CERTIFIED_MODEL, model="simulator")
 
 
 def _model(scenario: Any, shared: dict[str, Any]) -> Any:
@@ -60,3 +71,18 @@ def _on_model(target: str) -> Callable[[Any, Any, dict[str, Any]], BoundResult]:
 exhaustive = _on_model("bounds.exhaustive:exhaustive")
 assignment = _on_model("bounds.assignment:assignment")
 lp = _on_model("bounds.lp:lp")
+route = _on_model("bounds.route:route")
+
+
+def certified(scenario: Any, options: Any, shared: dict[str, Any]) -> BoundResult:
+    """The certified bound of a scenario (`bounds.certified`); it needs the scenario itself."""
+    from bounds.certified import certified as run
+    from bounds.model import StepModel
+
+    if isinstance(scenario, StepModel):
+        from bounds.result import BoundResult
+
+        return BoundResult("certified", scenario, None, "unsupported: the certified bound "
+                           "needs the scenario, not a step model (it bounds the simulator)",
+                           0.0, 0)
+    return run(scenario, options, shared)

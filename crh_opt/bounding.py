@@ -44,9 +44,10 @@ def compute_bound(
 
 
 def compute_all(
-    scenario: Any, options: Mapping[str, Mapping[str, Any]] | None = None
+    scenario: Any, options: Mapping[str, Mapping[str, Any]] | None = None,
+    model: str = "step",
 ) -> list[Any]:
-    """Run every registered method on the same mission, sharing what they can.
+    """Run every registered method of one model on the same mission, sharing what they can.
 
     Parameters
     ----------
@@ -54,6 +55,9 @@ def compute_all(
         The mission.
     options : Mapping, optional
         Per-method option mappings, keyed by method name.
+    model : str
+        Which methods: those bounding the ``"step"`` model (the default: their bounds compare)
+        or the ``"simulator"`` (`crh_opt.plugins.BoundSpec.model`).
 
     Returns
     -------
@@ -65,4 +69,5 @@ def compute_all(
         if name not in BOUNDS:
             raise OptionError(unknown("bound method", name, BOUNDS))
     shared: dict[str, Any] = {}
-    return [compute_bound(scenario, name, options.get(name), shared) for name in BOUNDS]
+    names = [name for name in BOUNDS if BOUNDS.lookup(name).model == model]
+    return [compute_bound(scenario, name, options.get(name), shared) for name in names]

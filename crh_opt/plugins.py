@@ -148,12 +148,17 @@ class BoundSpec:
         One line for listings.
     assumes : str
         One line on what the bound assumes (shown in tables).
+    model : str
+        What it bounds: ``"step"`` (the step model of ``bounds.model``; `crh-opt bound --method
+        all` takes the tightest of these) or ``"simulator"`` (every controller's expected
+        reward in the simulator, e.g. ``certified``).
     """
 
     options: type
     target: str
     summary: str
     assumes: str = ""
+    model: str = "step"
 
     def load(self) -> Callable[..., Any]:
         """Import and return the method's function.

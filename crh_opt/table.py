@@ -35,12 +35,16 @@ COLUMNS = [
     ("time_lower_bound", "ES time lower bound"),
     ("completion_time", "CRH time"),
     ("time_ratio_to_min", "CRH time / min time"),
+    ("certified_bound", "certified bound"),
+    ("best_feasible", "best feasible"),
+    ("sandwich", "certified / best feasible"),
 ]
 
 BOOKTABS_NOTE = r"% needs \usepackage{booktabs} in the preamble"
 
 SHARED_KEYS = ("scenario", "bound", "time_lower_bound", "bound_completion_time", "bound_method",
-               "bound_status", "bound_elapsed_s")
+               "bound_status", "bound_elapsed_s", "certified_bound", "certified_status",
+               "routing_reward", "best_feasible", "sandwich")
 """Row fields that depend on the scenario only: shown once when formulations sit side by side."""
 
 GROUP_COLUMNS = [
@@ -49,6 +53,63 @@ GROUP_COLUMNS = [
     ("completion_time", "CRH time"),
     ("time_ratio_to_min", "CRH time / min time"),
 ]
+SHARED_COLUMNS = [("scenario", "Case"), ("bound", "ES reward upper bound"),
+                  ("time_lower_bound", "ES time lower bound"),
+                  ("certified_bound", "certified bound"), ("best_feasible", "best feasible"),
+                  ("sandwich", "certified / best feasible")]
+"""The scenario's columns of a side-by-side table."""
+
+
+def sandwich(scenario: Scenario, seed: int = 0) -> dict[str, Any]:
+    """The scenario's certified bound and a strong feasible value: what brackets the optimum.
+
+    The certified bound (`bounds.certified`, registered as ``certified``) holds for every
+    controller in the simulator; the feasible side is the routing policy (OR-Tools team
+    orienteering, re-planned at every event) simulated on the same mission. `finish_row` takes
+    the best of it and the CRH rewards of the row.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission.
+    seed : int
+        The routing run's seed.
+
+    Returns
+    -------
+    dict
+        ``certified_bound`` (None if unsupported), ``certified_status``, ``routing_reward``.
+    """
+    from crh_opt.api import simulate
+
+    c = compute_bound(scenario, "certified")
+    routing = simulate(scenario, seed=seed, policy="routing")
+    if routing.end_reason == "interrupted":
+        raise KeyboardInterrupt
+    return {"certified_bound": c.bound, "certified_status": c.status,
+            "routing_reward": routing.total_reward}
+
+
+def finish_row(row: dict[str, Any], rewards: Sequence[float]) -> dict[str, Any]:
+    """Add ``best_feasible`` (routing and every CRH reward of the row) and ``sandwich``.
+
+    Parameters
+    ----------
+    row : dict
+        A row holding the `sandwich` fields.
+    rewards : sequence of float
+        The row's CRH rewards.
+
+    Returns
+    -------
+    dict
+        The same row.
+    """
+    best = max([row["routing_reward"], *rewards])
+    cert = row["certified_bound"]
+    row["best_feasible"] = best
+    row["sandwich"] = cert / best if cert is not None and best > 0 else None
+    return row
 """The columns of each formulation's group."""
 
 
@@ -79,6 +140,7 @@ def table_row(
     bound_method: str = "exhaustive",
     seed: int = 0,
     bound: Any = None,
+    bracket: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Simulate one scenario and bound it: one row of the table.
 
@@ -99,6 +161,8 @@ def table_row(
     bound : object, optional
         The scenario's bound result by ``bound_method`` (`compute_bound`), when already
         computed.
+    bracket : Mapping, optional
+        The scenario's `sandwich` fields, when already computed.
 
     Returns
     -------
@@ -119,7 +183,8 @@ def table_row(
         raise KeyboardInterrupt
     b = compute_bound(scenario, bound_method) if bound is None else bound
     reward, done = result.total_reward, result.completion_time
-    return {
+    bracket = sandwich(scenario, seed) if bracket is None else bracket
+    return finish_row({
         "scenario": scenario.name,
         "bound": b.bound,
         "reward": reward,
@@ -136,7 +201,8 @@ def table_row(
         "problems_solved": result.problems_solved,
         "solve_time_s": result.solve_time_s,
         "evaluations": sum(s.evaluations for s in result.steps),
-    }
+        **bracket,
+    }, [reward])
 
 
 def multi_row(
@@ -180,16 +246,18 @@ def multi_row(
         On Ctrl-C (the row is then not made: a partial row would not fit the table).
     """
     b = compute_bound(scenario, bound_method)
+    bracket = sandwich(scenario, seed)
     row: dict[str, Any] = {}
     groups: dict[str, dict[str, Any]] = {}
     for f in formulations:
-        full = table_row(scenario, solver, solver_options, f, bound_method, seed, bound=b)
+        full = table_row(scenario, solver, solver_options, f, bound_method, seed, bound=b,
+                         bracket=bracket)
         row.update({k: full[k] for k in SHARED_KEYS})
         groups[f] = {k: v for k, v in full.items() if k not in SHARED_KEYS}
         if on_run is not None:
             on_run(f)
     row["formulations"] = groups
-    return row
+    return finish_row(row, [g["reward"] for g in groups.values()])
 
 
 def _groups(rows: Sequence[dict[str, Any]]) -> list[str] | None:
@@ -234,7 +302,7 @@ def markdown(rows: Sequence[dict[str, Any]], command: str, note: str | None = No
             lines.append("| " + " | ".join(cells) + f" | {r['bound_method']} "
                          f"({r['bound_status']}) | {r['solve_time_s']:.3f} |")
     else:
-        heads = ["Case", "ES reward upper bound", "ES time lower bound"]
+        heads = [h for _, h in SHARED_COLUMNS]
         heads += [f"{f}: {h}" for f in groups for _, h in [*GROUP_COLUMNS, ("", "solver s")]]
         heads.append("bound method")
         lines = ["# Bound versus CRH (Table I)", "", f"Command: `{command}`", "",
@@ -242,7 +310,7 @@ def markdown(rows: Sequence[dict[str, Any]], command: str, note: str | None = No
                  + ", ".join(f"`{f}`" for f in groups) + ".", "",
                  "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
         for r in rows:
-            cells = [_cell(r["scenario"]), _cell(r["bound"]), _cell(r["time_lower_bound"])]
+            cells = [_cell(r[k]) for k, _ in SHARED_COLUMNS]
             for f in groups:
                 g = r["formulations"][f]
                 cells += [_cell(g[k]) for k, _ in GROUP_COLUMNS] + [f"{g['solve_time_s']:.3f}"]
@@ -253,8 +321,29 @@ def markdown(rows: Sequence[dict[str, Any]], command: str, note: str | None = No
               "possible: like the paper's, the bound is approximate, an optimum over the "
               "step-probability model with the helper flying straight, while the simulated "
               "capture uses the continuous g of (5), which still pays beyond d*, and the "
-              "vehicles are not held to the model's straight flights.", ""]
+              "vehicles are not held to the model's straight flights. Best feasible: the best "
+              "simulated reward of the row (CRH, and the routing policy); the optimum lies "
+              "between it and the certified bound.", "", *assumption_lines(rows), ""]
     return "\n".join(lines) + "\n"
+
+
+def assumption_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """One line per bound of the table on what it assumes (`crh_opt.plugins.BoundSpec`).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The table's rows.
+
+    Returns
+    -------
+    list of str
+        Markdown lines.
+    """
+    from crh_opt.plugins import BOUNDS
+
+    names = dict.fromkeys([*(r["bound_method"] for r in rows), "certified"])
+    return [f"- `{n}` bound assumes: {BOUNDS.lookup(n).assumes}" for n in names if n in BOUNDS]
 
 
 def _note_lines(note: str | None) -> list[str]:
@@ -282,9 +371,9 @@ def latex(rows: Sequence[dict[str, Any]], note: str | None = None) -> str:
     lines = [BOOKTABS_NOTE, *([] if note is None else [f"% {note}"]), r"\begin{table}[t]",
              r"\centering"]
     if groups is None:
-        lines += [r"\begin{tabular}{l" + "r" * 6 + "}", r"\toprule",
+        lines += [r"\begin{tabular}{l" + "r" * (len(COLUMNS) - 1) + "}", r"\toprule",
                   r"Case & ES reward bound & CRH reward & ratio & ES time bound & CRH time & "
-                  r"ratio \\", r"\midrule"]
+                  r"ratio & certified bound & best feasible & ratio \\", r"\midrule"]
         for r in rows:
             name = str(r["scenario"]).replace("_", r"\_")
             lines.append(f"{name} & " + " & ".join(_cell(r[k]) for k, _ in COLUMNS[1:])
@@ -292,21 +381,23 @@ def latex(rows: Sequence[dict[str, Any]], note: str | None = None) -> str:
     else:
         width = len(GROUP_COLUMNS)
         spans = " & ".join(rf"\multicolumn{{{width}}}{{c}}{{{tex_escape(f)}}}" for f in groups)
-        rules = " ".join(rf"\cmidrule(lr){{{4 + i * width}-{3 + (i + 1) * width}}}"
+        rules = " ".join(rf"\cmidrule(lr){{{7 + i * width}-{6 + (i + 1) * width}}}"
                          for i in range(len(groups)))
-        lines += [r"\begin{tabular}{lrr" + "r" * (width * len(groups)) + "}", r"\toprule",
-                  rf" & & & {spans} \\", rules,
-                  "Case & ES reward bound & ES time bound & "
+        lines += [r"\begin{tabular}{lrrrrr" + "r" * (width * len(groups)) + "}", r"\toprule",
+                  rf" & & & & & & {spans} \\", rules,
+                  "Case & ES reward bound & ES time bound & certified bound & best feasible & "
+                  "ratio & "
                   + " & ".join(["CRH reward & ratio & CRH time & ratio"] * len(groups))
                   + r" \\", r"\midrule"]
         for r in rows:
-            cells = [tex_escape(str(r["scenario"])), _cell(r["bound"]),
-                     _cell(r["time_lower_bound"])]
+            cells = [tex_escape(str(r["scenario"])),
+                     *(_cell(r[k]) for k, _ in SHARED_COLUMNS[1:])]
             for f in groups:
                 cells += [_cell(r["formulations"][f][k]) for k, _ in GROUP_COLUMNS]
             lines.append(" & ".join(cells) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}",
-              r"\caption{Comparison between the CRH controller and approximate bounds."
+              r"\caption{Comparison between the CRH controller, approximate bounds, the best "
+              r"feasible reward and the certified bound."
               + ("" if note is None else f" {tex_escape(note)}") + "}",
               r"\end{table}"]
     return "\n".join(lines) + "\n"

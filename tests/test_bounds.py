@@ -236,16 +236,17 @@ def known_two_target() -> Scenario:
 
 def test_known_answer_two_targets() -> None:
     """By hand: t1 first (tau 3, both vehicles meet on t1, 30 * 0.85 = 25.5), then t2 (tau 7,
-    20 * 0.825 = 16.5): 42; t2 first gives 17.5 + 16.5 = 34. The time lower bound is
-    max(max E = 5, MST 7 / W 2) = 5; the assignment puts t1 at T_1 = 3 and t2 at T_2 = 5
+    20 * 0.825 = 16.5): 42; t2 first gives 17.5 + 16.5 = 34. The time lower bound is the
+    minimum, 7 (t1 first: both vehicles on t1 at 3, then 4 to t2; t2 first: 5 + 4 = 9), which
+    its search proves (`bounds.timebound`); the assignment puts t1 at T_1 = 3 and t2 at T_2 = 5
     (E_t2 = 5): 25.5 + 17.5 = 43, and the LP's one useful row (one visit before 5) agrees."""
     sc = known_two_target()
-    ex, asg, lp = compute_all(sc)
+    ex, asg, lp, *_ = compute_all(sc)
     assert ex.bound == pytest.approx(42.0, abs=1e-12)
     assert [v.to_dict(ex.model)["target"] for v in ex.sequence] == ["t1", "t2"]
     assert ex.completion_time_of_best == pytest.approx(7.0, abs=1e-12)
     assert ex.min_completion_time == pytest.approx(7.0, abs=1e-12)
-    assert ex.time_lower_bound == pytest.approx(5.0, abs=1e-12)
+    assert ex.time_lower_bound == pytest.approx(7.0, abs=1e-12)
     assert asg.bound == pytest.approx(43.0, abs=1e-9)
     assert asg.info["position_times"] == pytest.approx([3.0, 5.0])
     assert lp.bound == pytest.approx(43.0, abs=1e-6)
@@ -263,7 +264,7 @@ def test_relaxations_bound_the_exhaustive_optimum() -> None:
            + instances(23, 40, (2, 3, 4), (4,)))
     tighter = 0
     for sc in scs:
-        ex, asg, lp = compute_all(sc, {name: FAST for name in BOUNDS})
+        ex, asg, lp, *_ = compute_all(sc, {name: FAST for name in BOUNDS})
         assert ex.ok and asg.ok and lp.ok, (ex.status, asg.status, lp.status)
         opt = ex.bound
         assert asg.bound >= opt - TOL * (1 + opt)
@@ -300,7 +301,7 @@ def test_lp_is_tighter_when_two_valuable_targets_need_one_vehicle() -> None:
                  target("t4", 0, 3.5, reward=5.0, deadline=50.0)],
         capture={"d_star": 200.0, "p_max": 1.0, "p_min": 0.0, "decay": 2.0},
     )
-    ex, asg, lp = compute_all(sc)
+    ex, asg, lp, *_ = compute_all(sc)
     assert ex.bound <= lp.bound + TOL
     assert lp.bound < asg.bound - 1.0
 

@@ -42,7 +42,7 @@ def test_bound_all_json(cli: Cli) -> None:
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     methods = [r["method"] for r in doc["results"]]
-    assert methods == ["exhaustive", "assignment", "lp"]
+    assert methods == ["exhaustive", "assignment", "lp", "route"]
     bounds = {r["method"]: r["bound"] for r in doc["results"]}
     assert doc["bound"] == min(bounds.values()) == bounds["exhaustive"]
     assert bounds["lp"] <= bounds["assignment"] + 1e-6

@@ -52,7 +52,8 @@ FEATURES: dict[str, dict[str, Any]] = {
                                target("t2", 2, 14, team_size=3)]),
 }
 # Which methods refuse each mission (the rest must return a bound).
-UNSUPPORTED = {"moving": set(BOUNDS), "vanishing": set(), "joining": set(),
+STEP_METHODS = {n for n in BOUNDS if BOUNDS.lookup(n).model == "step"}
+UNSUPPORTED = {"moving": STEP_METHODS, "vanishing": set(), "joining": set(),
                "team3": {"exhaustive"}}
 
 
@@ -119,12 +120,13 @@ def test_shipped_scenario_results_are_unchanged() -> None:
     """paper_fig4 (2 vehicles, 6 targets present, 2 emerging) gives the values the committed
     code gave before this change, to the last bit (lp: to its solver's 1e-9)."""
     sc = load_scenario(SCENARIOS / "paper_fig4.json")
-    ex, asg, lp = compute_all(sc)
+    ex, asg, lp, _route = compute_all(sc)
     status = "ok: excludes emerging targets t7, t8"
     assert (ex.status, asg.status, lp.status) == (status, status, status)
     assert ex.bound == 217.91752781199185 and ex.feasible_value == 217.91752781199185
     assert ex.min_completion_time == 41.09432943085604
-    assert ex.time_lower_bound == 21.02379604162864 == asg.time_lower_bound
+    # The time bound's search finishes on N = 6, M = 2: it is the exact minimum.
+    assert ex.time_lower_bound == 41.09432943085604 == asg.time_lower_bound
     assert len(ex.sequence) == 6
     assert asg.bound == 238.8640566769881 and asg.feasible_value == 217.91752781199185
     assert lp.bound == pytest.approx(238.79805743630607, rel=1e-9)

@@ -347,14 +347,14 @@ def test_bound_ctrl_c_prints_the_bounds_done(compiled: bool, cli: Cli,
     run = cli("bound", FIG4, "--json", "--no-timing")
     assert run.returncode == 130
     assert run.stderr.strip().splitlines() == [
-        "crh-opt: interrupted; printed the 2 of 3 bounds finished so far (not run: lp)"]
+        "crh-opt: interrupted; printed the 2 of 4 bounds finished so far (not run: lp, route)"]
     doc = json.loads(run.stdout)
-    assert doc["interrupted"] is True and doc["methods_not_run"] == ["lp"]
+    assert doc["interrupted"] is True and doc["methods_not_run"] == ["lp", "route"]
     assert [r["method"] for r in doc["results"]] == ["exhaustive", "assignment"]
     assert doc["bound"] == min(r["bound"] for r in doc["results"])
     text = cli("bound", FIG4)
     assert text.returncode == 130
-    assert "interrupted (Ctrl-C): not run: lp" in text.stdout
+    assert "interrupted (Ctrl-C): not run: lp, route" in text.stdout
 
 
 def test_bound_ctrl_c_before_any_method_prints_nothing(cli: Cli,

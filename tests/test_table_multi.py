@@ -18,11 +18,14 @@ FAST = ("--solver-opt", "resolution=12")
 
 # Today's single-formulation headers (before several formulations existed), kept verbatim.
 MD_HEAD = ("| Case | ES reward upper bound | CRH reward | CRH / bound | ES time lower bound | "
-           "CRH time | CRH time / min time | bound method | solver s |")
-TEX_HEAD = r"Case & ES reward bound & CRH reward & ratio & ES time bound & CRH time & ratio \\"
+           "CRH time | CRH time / min time | certified bound | best feasible | "
+           "certified / best feasible | bound method | solver s |")
+TEX_HEAD = (r"Case & ES reward bound & CRH reward & ratio & ES time bound & CRH time & ratio & "
+            r"certified bound & best feasible & ratio \\")
 CSV_HEAD = ("scenario,bound,reward,reward_ratio,time_ratio_to_min,time_ratio_to_best,"
             "time_lower_bound,completion_time,bound_completion_time,bound_method,bound_status,"
-            "bound_elapsed_s,all_visited,formulation,problems_solved,solve_time_s,evaluations")
+            "bound_elapsed_s,all_visited,formulation,problems_solved,solve_time_s,evaluations,"
+            "certified_bound,certified_status,routing_reward,best_feasible,sandwich")
 
 
 @pytest.fixture
@@ -75,7 +78,7 @@ def test_several_formulations_side_by_side(cli: Cli, tiny: list[str], tmp_path: 
 
     tex = (out / "table1.tex").read_text()
     assert r"\multicolumn{4}{c}{paper}" in tex and r"\multicolumn{4}{c}{consistent}" in tex
-    assert r"\cmidrule(lr){4-7} \cmidrule(lr){8-11}" in tex
+    assert r"\cmidrule(lr){7-10} \cmidrule(lr){11-14}" in tex
 
     rows = list(csv.DictReader(io.StringIO((out / "table1.csv").read_text())))
     assert [r["scenario"] for r in rows] == ["tiny_a", "tiny_b"]
@@ -100,19 +103,21 @@ def test_several_formulations_side_by_side(cli: Cli, tiny: list[str], tmp_path: 
 
 def test_bound_is_computed_once_per_scenario(cli: Cli, tiny: list[str], tmp_path: Path,
                                              monkeypatch: pytest.MonkeyPatch) -> None:
-    """Formulations side by side share the scenario's bound (one computation, not one each)."""
+    """Formulations side by side share the scenario's bounds (one computation of each, the
+    step bound and the certified one, not one per formulation)."""
     import crh_opt.table
 
     calls: list[str] = []
     real = crh_opt.table.compute_bound
 
     def counting(scenario, method, *a, **kw):  # type: ignore[no-untyped-def]
-        calls.append(scenario.name)
+        calls.append(f"{scenario.name}:{method}")
         return real(scenario, method, *a, **kw)
 
     monkeypatch.setattr(crh_opt.table, "compute_bound", counting)
     _table(cli, tmp_path / "o", *tiny, "--formulation", "paper,consistent,wait")
-    assert calls == ["tiny_a", "tiny_b"]
+    assert calls == ["tiny_a:exhaustive", "tiny_a:certified", "tiny_b:exhaustive",
+                     "tiny_b:certified"]
 
 
 def test_formulation_lists_split_like_sweep() -> None:

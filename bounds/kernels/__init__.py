@@ -6,6 +6,8 @@
 - `bounds.kernels.hungarian`, `bounds.kernels.spanning_tree`: the assignment and the tree those
   bounds solve at every node;
 - `bounds.kernels.branch_and_bound`: the depth-first search;
+- `bounds.kernels.memo`: the table of states that drops dominated partial sequences, with its
+  derivation;
 - `bounds.kernels.heuristics`: greedy sequences and relocation local search;
 - `bounds.kernels.clock`: the wall clock, for the opt-in deadlines (searches stop on work by
   default, see `bounds.options`).
@@ -55,8 +57,9 @@ def warm_up() -> float:
     sequence_value(arrays, seq)
     improve(arrays, seq, np.inf, 0)
     for mode in (0, 1):
-        search(arrays, mode, True, 2, -np.inf, seq, np.inf, 256, 0)
-        search(arrays, mode, False, 0, -np.inf, seq, np.inf, 256, 0)
+        search(arrays, mode, True, 2, -np.inf, seq, np.inf, 256, 0, 4, 1)
+        search(arrays, mode, False, 0, -np.inf, seq, np.inf, 256, 0, 0, 2)
+        search(arrays, mode, False, 0, -np.inf, seq, np.inf, 256)
     _WARM[0] = True
     return time.perf_counter() - started
 

@@ -4,6 +4,13 @@ A node is pruned when its bound (`bounds.kernels.node_bounds`) is below the incu
 than a relative 1e-9 (floating point slack), so pruning never discards a sequence that beats the
 incumbent: the pruned search returns the same optimum as plain enumeration.
 
+With a dominance table (``memo_bits > 0``), a child whose state (visited set, vehicle positions
+up to permutations of identical vehicles) is *beaten* by a stored one, reached no later and with
+no less reward, is dropped: when generated, and again when the search reaches it (a sibling
+stored after it may beat it). Every state the search generates is stored and then searched,
+pruned by the bound or dropped by a state that beats it; the derivation that this never loses the
+optimum is in `bounds.kernels.memo`.
+
 The search stops on work, a count of generated nodes, so the same model always gives the same
 result whatever the machine's load; a wall-clock deadline is an opt-in extra (``inf``: none),
 and a search it stops is not reproducible.
@@ -17,6 +24,7 @@ import numba as nb
 import numpy as np
 
 from bounds.kernels.clock import now
+from bounds.kernels.memo import MAX_MASK_TARGETS, Memo, canonical, dominated, make_memo, offer
 from bounds.kernels.node_bounds import Scratch, make_scratch, remaining_bound, remaining_time
 from bounds.kernels.visit import apply_visit
 from bounds.model import KernelArrays
@@ -33,16 +41,29 @@ NODE_LIMIT = 2
 def _expand(depth: int, pos: np.ndarray, tim: np.ndarray, acc: np.ndarray, visited: np.ndarray,
             ck: np.ndarray, cj: np.ndarray, cp: np.ndarray, order: np.ndarray, cn: np.ndarray,
             ci: np.ndarray, tmp: np.ndarray, arrays: KernelArrays, mode: int, prune: bool,
-            use_assignment: int, sc: Scratch) -> int:
-    """Generate, score and order the children of the node at ``depth``; returns leaves scored."""
+            use_assignment: int, sc: Scratch, mask: int, memo: Memo, memo_min: int,
+            cs: np.ndarray, best: float) -> int:
+    """Generate, score and order the children of the node at ``depth``; returns leaves scored.
+
+    A child's bound is computed only as far as needed to tell that it falls below the incumbent
+    ``best`` (the search prunes it then; `bounds.kernels.node_bounds`, ``cut``).
+
+    With the dominance table on (``memo``, children with at least ``memo_min`` targets left), a
+    child some stored state beats is not generated (`bounds.kernels.memo`), and the others are
+    stored, their serials in ``cs``.
+    """
     n = arrays.targets.shape[0]
     pairs = arrays.pairs
     cnt = 0
     leaves = 0
     last = depth == n - 1
+    use_memo = prune and memo.meta[1] != 0.0 and n - depth - 1 >= max(memo_min, 1)
+    # Keys below this are pruned (the test of `search`).
+    thr = best - SLACK * (1.0 + abs(best)) if math.isfinite(best) else -math.inf
     for j in range(n):
         if visited[j]:
             continue
+        cmask = mask | (1 << j) if use_memo else 0
         for q in range(pairs.shape[0]):
             tau, val, _h = apply_visit(pos[depth], tmp, tim[depth], j, pairs[q, 0], pairs[q, 1],
                                        arrays)
@@ -50,14 +71,22 @@ def _expand(depth: int, pos: np.ndarray, tim: np.ndarray, acc: np.ndarray, visit
                 key = acc[depth] + val
             else:
                 key = -tau
+            serial = -1
+            if use_memo:
+                hh = canonical(memo, tmp, cmask)
+                serial = offer(memo, hh, cmask, tau, acc[depth] + val if mode == 0 else 0.0)
+                if serial < 0:
+                    continue
+            cs[depth, cnt] = serial
             if last:
                 leaves += 1
             elif prune:
                 visited[j] = True
                 if mode == 0:
-                    key += remaining_bound(tmp, tau, visited, arrays, use_assignment, sc)
+                    key += remaining_bound(tmp, tau, visited, arrays, use_assignment, sc,
+                                           thr - key)
                 else:
-                    key = -remaining_time(tmp, tau, visited, arrays, sc)
+                    key = -remaining_time(tmp, tau, visited, arrays, sc, -thr)
                 visited[j] = False
             ck[depth, cnt] = key
             cj[depth, cnt] = j
@@ -79,8 +108,9 @@ def _expand(depth: int, pos: np.ndarray, tim: np.ndarray, acc: np.ndarray, visit
 
 @nb.njit(cache=True)
 def search(arrays: KernelArrays, mode: int, prune: bool, use_assignment: int, best0: float,
-           seq0: np.ndarray, deadline: float, check_every: int, max_nodes: int = 0
-           ) -> tuple[float, np.ndarray, int, int, int]:
+           seq0: np.ndarray, deadline: float, check_every: int, max_nodes: int = 0,
+           memo_bits: int = 0, memo_min: int = 2
+           ) -> tuple[float, np.ndarray, int, int, int, int]:
     """Depth-first search over every sequence of the step model, optionally branch and bound.
 
     Parameters
@@ -105,12 +135,17 @@ def search(arrays: KernelArrays, mode: int, prune: bool, use_assignment: int, be
         Expansions between clock checks.
     max_nodes : int
         Stop once this many nodes have been generated (0: no limit).
+    memo_bits : int
+        With pruning, drop dominated partial sequences using a table of ``2**memo_bits``
+        states (`bounds.kernels.memo`; 0: off).
+    memo_min : int
+        Use the table for nodes with at least this many targets left.
 
     Returns
     -------
     tuple
-        (best key, best sequence (N, 2), sequences scored, nodes generated, status) with
-        status `FINISHED`, `DEADLINE` or `NODE_LIMIT`.
+        (best key, best sequence (N, 2), sequences scored, nodes generated, status, partial
+        sequences dropped as dominated) with status `FINISHED`, `DEADLINE` or `NODE_LIMIT`.
     """
     n = arrays.targets.shape[0]
     m = arrays.positions.shape[0]
@@ -131,10 +166,13 @@ def search(arrays: KernelArrays, mode: int, prune: bool, use_assignment: int, be
     path = np.zeros((n, 2), np.int64)
     tmp = np.empty((m, 2))
     sc = make_scratch(arrays)
+    memo = make_memo(arrays, memo_bits if prune else 0)
+    cs = np.zeros((n, width), np.int64)
+    masks = np.zeros(n + 1, np.int64)
     best = best0
     best_seq = seq0.copy()
     leaves = _expand(0, pos, tim, acc, visited, ck, cj, cp, order, cn, ci, tmp, arrays, mode,
-                     prune, use_assignment, sc)
+                     prune, use_assignment, sc, 0, memo, memo_min, cs, best)
     nodes = cn[0]
     status = FINISHED
     timed = deadline < math.inf
@@ -165,12 +203,23 @@ def search(arrays: KernelArrays, mode: int, prune: bool, use_assignment: int, be
             continue
         tau, val, _h = apply_visit(pos[depth], pos[depth + 1], tim[depth], j, pairs[q, 0],
                                    pairs[q, 1], arrays)
+        cmask = masks[depth] | (1 << j) if n <= MAX_MASK_TARGETS else 0
+        serial = cs[depth, c]
+        if serial > 0:
+            # A state stored after this child may beat it now (`bounds.kernels.memo`).
+            hh = canonical(memo, pos[depth + 1], cmask)
+            if dominated(memo, hh, cmask, tau, acc[depth] + val if mode == 0 else 0.0,
+                         serial):
+                memo.tally[1] += 1
+                continue
         tim[depth + 1] = tau
         acc[depth + 1] = acc[depth] + val
+        masks[depth + 1] = cmask
         visited[j] = True
         depth += 1
         leaves += _expand(depth, pos, tim, acc, visited, ck, cj, cp, order, cn, ci, tmp, arrays,
-                          mode, prune, use_assignment, sc)
+                          mode, prune, use_assignment, sc, cmask, memo, memo_min, cs,
+                          best)
         nodes += cn[depth]
         if max_nodes > 0 and nodes >= max_nodes:
             status = NODE_LIMIT
@@ -182,4 +231,4 @@ def search(arrays: KernelArrays, mode: int, prune: bool, use_assignment: int, be
                 if now() > deadline:
                     status = DEADLINE
                     break
-    return best, best_seq, leaves, nodes, status
+    return best, best_seq, leaves, nodes, status, memo.tally[1]

@@ -31,7 +31,33 @@ to one position, so the maximum-weight assignment (Hungarian method, exact) of `
 remainder; it never exceeds ``sum_j u_j`` (``c_jk <= u_j``).
 
 *Time.* The last visit of S happens no earlier than ``max_j E_j`` nor than ``t + MST(root + S) /
-W`` (the same tree argument with all of S).
+W`` (the same tree argument with all of S), nor than the separation tree below.
+
+*Separation* (two vehicles of equal speed V; the argument of `bounds.timebound`, section 2).
+Let ``sigma = |x_1 - x_2|`` and let ``delta_k`` be the distance of the vehicle that did not lead
+the k-th visit of S from that visit's target when it ends. Then ``delta_k <= sigma``:
+
+- at the first visit the helper covers the lead's flight towards y, so
+  ``delta_1 = max(|x_b - y| - |x_a - y|, 0) <= |x_a - x_b|``;
+- if the same vehicle leads again it flies ``d``, and the other, within ``delta_{k-1} + d`` of
+  the new target, closes ``d``: ``delta_k <= delta_{k-1}``;
+- if the other leads, from ``q`` with ``|q - y_prev| = delta_{k-1}``, the previous lead closes
+  the same flight from ``y_prev``: ``delta_k <= |y_prev - y| - |q - y| <= delta_{k-1}``
+  (triangle inequality).
+
+So the lead of visit k >= 2 starts within ``sigma`` of the previous target,
+``V f_k >= max(|y_prev - y| - sigma, 0)``, and ``V f_1 >= r_{l_1}``: the first k visits end no
+earlier than ``t + P_k / V`` with ``P_k`` the length of a path root, ``l_1``, ..., ``l_k`` in the
+graph with root edges ``r_j`` and target edges ``max(|y_j - y_j'| - sigma, 0)``. A path is a
+tree, so ``P_k >= min_c [r_c + (the k - 1 smallest nn'_j, j != c)]`` with
+``nn'_j = min(r_j, min_{j'} max(|y_j - y_j'| - sigma, 0))``, and ``P_|S| >=`` the minimum
+spanning tree of that graph. Also, each target edge being at least ``|y_j - y_j'| - sigma``,
+``P_|S| >= min_j [r_j + H(S, j)] - (|S| - 1) sigma`` with ``H(S, j)`` the shortest Hamiltonian
+path through S starting at j (Held-Karp over subsets, computed once per search for N <= 17,
+`path_table`); it is the strongest of these when the vehicles are close (after a visit the
+helper reached, ``sigma = 0``). These raise ``T_k`` (positions) and the time bound. With unequal
+speeds a slower helper falls behind (``delta`` grows) and with M > 2 a holding vehicle can be
+anywhere, so the separation bounds are used for M = 2 with equal speeds only.
 """
 
 from __future__ import annotations
@@ -63,12 +89,15 @@ class Scratch(NamedTuple):
         Assignment weights, (N, N).
     b : numpy.ndarray
         Boolean row, (N + 1,).
+    hp : numpy.ndarray
+        Shortest Hamiltonian paths (`path_table`), (L, 2^N, N); (0, 0, 0) when not used.
     """
 
     f: np.ndarray
     i: np.ndarray
     c: np.ndarray
     b: np.ndarray
+    hp: np.ndarray
 
 
 @nb.njit(cache=True)
@@ -89,7 +118,145 @@ def make_scratch(arrays: KernelArrays) -> Scratch:
     m = arrays.positions.shape[0]
     npairs = arrays.pairs.shape[0]
     return Scratch(np.zeros((12, n + 1 + 2 * npairs + m)), np.zeros((4, n + 1), np.int64),
-                   np.zeros((n, n)), np.zeros(n + 1, np.bool_))
+                   np.zeros((n, n)), np.zeros(n + 1, np.bool_), path_table(arrays))
+
+
+# Entries (2^N N per level) the tables of `path_table` may hold together: 32 MB (N <= 17).
+PATH_ENTRIES = 1 << 22
+# Separation levels of the tables, as fractions of the largest target-to-target distance. One
+# level (plain distances) is the measured best: at N = 14, M = 2 ten levels (0 to 0.45) cut the
+# completion-time search's nodes by a further 6 % only, and cost more to build than they save.
+PATH_LEVELS = np.array([0.0])
+
+
+@nb.njit(cache=True)
+def path_table(arrays: KernelArrays) -> np.ndarray:
+    """Shortest Hamiltonian paths with shortened edges, for a few separations ``s_l``.
+
+    ``hp[l, U, j]`` is the shortest path through the targets of the bit mask U ending (equally,
+    by symmetry, starting) at ``j in U`` with edge lengths ``max(|y - y'| - s_l, 0)``; inf for
+    ``j`` not in U. Row ``hp[l, 0, 0]`` holds ``s_l`` itself. Built (Held-Karp, ``O(2^N N^2)`` per
+    level) only where the separation bound applies (two vehicles of equal speed), with as many
+    levels of `PATH_LEVELS` as fit in `PATH_ENTRIES`; otherwise an empty (0, 0, 0) table.
+
+    Parameters
+    ----------
+    arrays : KernelArrays
+        The model.
+
+    Returns
+    -------
+    numpy.ndarray
+        The tables, (L, 2^N, N) or (0, 0, 0).
+    """
+    n = arrays.targets.shape[0]
+    if separation(arrays.positions, arrays) < 0.0 or n == 0 or n > 20:
+        return np.zeros((0, 0, 0))
+    levels = min(PATH_LEVELS.shape[0], PATH_ENTRIES // ((1 << n) * n))
+    if levels < 1:
+        return np.zeros((0, 0, 0))
+    dtt = arrays.target_distances
+    big = 0.0
+    for j in range(n):
+        for k in range(n):
+            if dtt[j, k] > big:
+                big = dtt[j, k]
+    hp = np.full((levels, 1 << n, n), INF)
+    w = np.empty((n, n))
+    for lv in range(levels):
+        shift = PATH_LEVELS[lv] * big
+        for j in range(n):
+            for k in range(n):
+                d = dtt[j, k] - shift
+                w[j, k] = d if d > 0.0 else 0.0
+        h = hp[lv]
+        for j in range(n):
+            h[1 << j, j] = 0.0
+        for u in range(1, 1 << n):
+            for j in range(n):
+                v = h[u, j]
+                if v == INF:
+                    continue
+                for k in range(n):
+                    if u & (1 << k):
+                        continue
+                    x = v + w[j, k]
+                    if x < h[u | (1 << k), k]:
+                        h[u | (1 << k), k] = x
+        h[0, 0] = shift
+    return hp
+
+
+@nb.njit(cache=True)
+def separation(pos: np.ndarray, arrays: KernelArrays) -> float:
+    """``sigma = |x_1 - x_2|`` for two vehicles of equal speed, else -1 (no separation bound).
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        Vehicle positions, (M, 2).
+    arrays : KernelArrays
+        The model.
+
+    Returns
+    -------
+    float
+        The separation, or -1.
+    """
+    if pos.shape[0] != 2 or arrays.speeds[0] != arrays.speeds[1]:
+        return -1.0
+    dx = pos[0, 0] - pos[1, 0]
+    dy = pos[0, 1] - pos[1, 1]
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@nb.njit(cache=True)
+def shifted_tree_length(rdist: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int,
+                        shift: float, key: np.ndarray, done: np.ndarray) -> float:
+    """Tree over a root (edges ``rdist``) and targets ``idx[:nr]``: edges ``max(d - shift, 0)``.
+
+    Parameters
+    ----------
+    rdist : numpy.ndarray
+        Root-to-target distances, indexed like ``idx``.
+    dtt : numpy.ndarray
+        Target-to-target distances, (N, N).
+    idx : numpy.ndarray
+        Target indices; the first ``nr`` are in the tree.
+    nr : int
+        Number of targets.
+    shift : float
+        Subtracted from every target-to-target edge (floored at 0).
+    key, done : numpy.ndarray
+        Float and boolean scratch, length >= nr.
+
+    Returns
+    -------
+    float
+        The tree length.
+    """
+    for k in range(nr):
+        key[k] = rdist[k]
+        done[k] = False
+    total = 0.0
+    for _ in range(nr):
+        best = INF
+        kb = -1
+        for k in range(nr):
+            if not done[k] and key[k] < best:
+                best = key[k]
+                kb = k
+        done[kb] = True
+        total += best
+        jb = idx[kb]
+        for k in range(nr):
+            if not done[k]:
+                d = dtt[jb, idx[k]] - shift
+                if d < 0.0:
+                    d = 0.0
+                if d < key[k]:
+                    key[k] = d
+    return total
 
 
 @nb.njit(cache=True)
@@ -140,8 +307,45 @@ def _pair_ceiling(arrays: KernelArrays, j: int, t: float, dist: np.ndarray, tt: 
 
 
 @nb.njit(cache=True)
+def _path_bounds(rr: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int, sigma: float,
+                 speed: float, t: float, tk: np.ndarray, nn: np.ndarray, pref: np.ndarray,
+                 rank: np.ndarray) -> None:
+    """Raise ``tk[k - 1]`` to ``t + min_c [r_c + (k - 1 smallest nn'_j, j != c)] / speed``.
+
+    The separation bound on the k-th visit's time (module docstring, *Separation*).
+    """
+    for k in range(nr):
+        j = idx[k]
+        v = rr[k]
+        for k2 in range(nr):
+            if k2 != k:
+                d = dtt[j, idx[k2]] - sigma
+                if d < v:
+                    v = d
+        nn[k] = v if v > 0.0 else 0.0
+    order = np.argsort(nn[:nr])
+    for q in range(nr):
+        rank[order[q]] = q
+    pref[0] = 0.0
+    for q in range(nr):
+        pref[q + 1] = pref[q] + nn[order[q]]
+    for k in range(1, nr + 1):
+        smin = INF
+        for c in range(nr):
+            if rank[c] < k - 1:
+                s = rr[c] + pref[k] - nn[c]
+            else:
+                s = rr[c] + pref[k - 1]
+            if s < smin:
+                smin = s
+        v = t + smin / speed
+        if v > tk[k - 1]:
+            tk[k - 1] = v
+
+
+@nb.njit(cache=True)
 def remaining_bound(pos: np.ndarray, t: float, visited: np.ndarray, arrays: KernelArrays,
-                    use_assignment: int, sc: Scratch) -> float:
+                    use_assignment: int, sc: Scratch, cut: float = -INF) -> float:
     """Upper bound on what the state (pos, t, unvisited targets) can still collect.
 
     See the module docstring for the derivation.
@@ -160,6 +364,9 @@ def remaining_bound(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kern
         Use the position (assignment) bound when at least this many targets remain; 0 never.
     sc : Scratch
         Work arrays (`make_scratch`).
+    cut : float
+        A caller that prunes below ``cut`` needs no more: once the per-target ceilings sum
+        below it, that sum (still a bound) is returned without the assignment.
 
     Returns
     -------
@@ -191,7 +398,7 @@ def remaining_bound(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kern
         best = _pair_ceiling(arrays, j, t, dist, -INF)
         uu[k] = best
         total_u += best
-    if use_assignment == 0 or nr < use_assignment or nr < 2:
+    if use_assignment == 0 or nr < use_assignment or nr < 2 or total_u < cut:
         return total_u
     # Position lower bounds T_k (module docstring).
     nn = sc_f[6]
@@ -229,6 +436,21 @@ def remaining_bound(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kern
     tm = t + mst / w
     if tm > tk[nr - 1]:
         tk[nr - 1] = tm
+    sigma = separation(pos, arrays)
+    if sigma >= 0.0:
+        # The separation paths (module docstring), over one speed.
+        _path_bounds(rr, dtt, idx, nr, sigma, arrays.speeds[0], t, tk, sc_f[3], sc_f[4],
+                     sc.i[2])
+        ts = t + shifted_tree_length(rr, dtt, idx, nr, sigma, sc_f[9], sc.b) / arrays.speeds[0]
+        if ts > tk[nr - 1]:
+            tk[nr - 1] = ts
+        if sc.hp.shape[0] > 0:
+            mask = 0
+            for k in range(nr):
+                mask |= 1 << idx[k]
+            ts = path_time(rr, idx, nr, mask, sigma, t, arrays.speeds[0], sc.hp)
+            if ts > tk[nr - 1]:
+                tk[nr - 1] = ts
     for k in range(nr):
         if esort[k] > tk[k]:
             tk[k] = esort[k]
@@ -250,7 +472,7 @@ def remaining_bound(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kern
 
 @nb.njit(cache=True)
 def remaining_time(pos: np.ndarray, t: float, visited: np.ndarray, arrays: KernelArrays,
-                   sc: Scratch) -> float:
+                   sc: Scratch, cut: float = INF) -> float:
     """Lower bound on the last visit time from the state (module docstring, *Time*).
 
     Parameters
@@ -265,6 +487,9 @@ def remaining_time(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kerne
         The model.
     sc : Scratch
         Work arrays (`make_scratch`).
+    cut : float
+        A caller that prunes above ``cut`` needs no more: once a part of the bound exceeds it,
+        that part (still a bound) is returned without the trees.
 
     Returns
     -------
@@ -277,6 +502,7 @@ def remaining_time(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kerne
     nr = 0
     emax = t
     rr = sc.f[0]
+    mask = 0
     for j in range(n):
         if visited[j]:
             continue
@@ -286,8 +512,48 @@ def remaining_time(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kerne
         idx[nr] = j
         rr[nr] = rmin
         nr += 1
-    if nr == 0:
-        return t
+        if j < 62:
+            mask |= 1 << j
+    if nr == 0 or emax > cut:
+        return emax
     tree = root_tree_length(rr, arrays.target_distances, idx, nr, sc.f[9], sc.b)
     tm = t + tree / arrays.pair_speed
-    return tm if tm > emax else emax
+    if tm > emax:
+        emax = tm
+    sigma = separation(pos, arrays)
+    if sigma >= 0.0 and emax <= cut:
+        ts = t + shifted_tree_length(rr, arrays.target_distances, idx, nr, sigma, sc.f[9],
+                                     sc.b) / arrays.speeds[0]
+        if ts > emax:
+            emax = ts
+        if sc.hp.shape[0] > 0:
+            ts = path_time(rr, idx, nr, mask, sigma, t, arrays.speeds[0], sc.hp)
+            if ts > emax:
+                emax = ts
+    return emax
+
+
+@nb.njit(cache=True)
+def path_time(rr: np.ndarray, idx: np.ndarray, nr: int, mask: int, sigma: float, t: float,
+              speed: float, hp: np.ndarray) -> float:
+    """The separation path bound on the last visit of the targets U (bit mask ``mask``).
+
+    ``t + (min_j [r_j + H_l(U, j)] - e_l) / V`` for the levels ``s_l`` of `path_table`, with
+    ``e_l = (|U| - 1) max(sigma - s_l, 0)``: each target edge of a path is at least
+    ``max(|y - y'| - sigma, 0) >= max(|y - y'| - s_l, 0) - max(sigma - s_l, 0)`` (module
+    docstring, *Separation*), so the largest over the levels is a bound.
+    """
+    out = -INF
+    for lv in range(hp.shape[0]):
+        h = hp[lv]
+        s_l = h[0, 0]
+        best = INF
+        for k in range(nr):
+            v = rr[k] + h[mask, idx[k]]
+            if v < best:
+                best = v
+        if sigma > s_l:
+            best -= (nr - 1) * (sigma - s_l)
+        if best > out:
+            out = best
+    return t + out / speed

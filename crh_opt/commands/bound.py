@@ -37,7 +37,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     """
     add_scenario(parser)
     parser.add_argument("--method", default="all", choices=[*BOUNDS, "all"],
-                        help="bound method (default: all)")
+                        help="bound method (default: all, every step-model method; "
+                             "certified, the simulator bound, by name)")
     parser.add_argument("--time-limit", type=float, default=None, metavar="S",
                         help="seconds for the exhaustive search and for the LP solver before "
                              "they report status time_limit (default: none; searches stop on work "
@@ -49,6 +50,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="exhaustive search refuses larger models (default 14)")
     parser.add_argument("--no-prune", action="store_true",
                         help="exhaustive: plain enumeration, no branch and bound")
+    parser.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
+                        help="an option of the method named by --method (repeatable), e.g. "
+                             "--method certified --opt slots=1200")
     parser.add_argument("--json", action="store_true", help="print crh-bound/1 JSON")
     parser.add_argument("--no-timing", action="store_true",
                         help="leave wall-clock fields out of the JSON")
@@ -73,8 +77,16 @@ def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
     limit = args.time_limit
     if limit is not None and not (math.isfinite(limit) and limit > 0):
         raise OptionError(f"--time-limit must be a number of seconds > 0, got {limit:g}")
+    from crh_opt.options import field_types, parse_pairs
+    from crh_opt.plugins import BOUNDS
+
+    fields = field_types(BOUNDS.lookup(method).options)
     out: dict[str, Any] = {}
-    if args.feasible_time is not None:
+    if args.opt:
+        if args.method == "all":
+            raise OptionError("--opt needs one method (--method NAME), not all")
+        out.update(parse_pairs(args.opt, "--opt"))
+    if args.feasible_time is not None and "feasible_time" in fields:
         if not (math.isfinite(args.feasible_time) and args.feasible_time > 0):
             raise OptionError("--feasible-time must be a number of seconds > 0")
         out["feasible_time"] = args.feasible_time
@@ -104,7 +116,10 @@ def run(args: argparse.Namespace) -> int:
         Exit status (0 also when a method reports ``time_limit`` or ``too_large``: the status
         field says so; 130 when interrupted).
     """
-    names = list(BOUNDS) if args.method == "all" else [args.method]
+    # "all" is every step-model method (their bounds compare); a simulator bound such as
+    # ``certified`` bounds another quantity and is asked for by name.
+    names = ([n for n in BOUNDS if BOUNDS.lookup(n).model == "step"] if args.method == "all"
+             else [args.method])
     opts = {name: method_options(args, name) for name in names}
     sc = scenario(args)
     shared: dict[str, Any] = {}

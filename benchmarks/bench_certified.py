@@ -1,0 +1,184 @@
+"""Try to break the certified bound: simulate many missions and check none exceeds it.
+
+Command: ``python -m benchmarks.bench_certified [--missions N] [--workers W]``. Writes
+``reports/certified.md`` and ``reports/certified.json``.
+
+For every family without moving targets (`crh_opt.families.FAMILIES`; the bound refuses moving
+targets) and mission seed, the certified bound is computed once (`bounds.certified`) and the
+mission is simulated under a rotation of controllers: every registered formulation with its
+default solver, the other P_k solvers on the paper's formulation, and both baseline policies.
+A violation is a mission whose expected reward exceeds the bound by more than 1e-9 relative.
+The report gives the number of missions, violations (must be 0), and per family the median
+and maximum of reward / bound and of bound / best reward seen (how useful the bound is).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# (policy, formulation, solver): each runs on every mission it is given.
+CONTROLLERS: list[tuple[str, str | None, str | None]] = [
+    ("crh", "paper", "grid"), ("crh", "recommended", None), ("crh", "team", None),
+    ("crh", "consistent", None), ("crh", "turn-cost", None), ("crh", "wait", None),
+    ("crh", "lookahead", None), ("crh", "lookahead-visits", None),
+    ("crh", "paper", "multistart"), ("crh", "paper", "ipopt"), ("crh", "paper", "scipy-de"),
+    ("routing", None, None), ("assignment", None, None),
+]
+# Small and mid-size families: many missions in little time; the team sizes are in
+# bench_scale's reports. Moving-target families are left out (the bound refuses them).
+FAMILY_NAMES = ["m2n1", "m2n4", "m2n8", "m2n6-emerging", "m3n6-failures",
+                "m3n6-emerging-failures", "m4n16", "m4n16-emerging-failures", "m6n16-b3",
+                "m4n16-vanishing", "m4n16-joining"]
+# The expensive controllers run on the two smallest families only.
+SLOW = {("crh", "paper", "ipopt"), ("crh", "paper", "scipy-de"), ("assignment", None, None)}
+SMALL = ("m2n1", "m2n4")
+
+
+def run_mission(family: str, seed: int, controllers: list[tuple[str, str | None, str | None]]
+                ) -> dict[str, Any]:
+    """Bound one mission and simulate it under each controller.
+
+    Parameters
+    ----------
+    family : str
+        Registered family.
+    seed : int
+        Mission seed (the scenario and the controllers' seed).
+    controllers : list of tuple
+        ``(policy, formulation, solver)`` triples.
+
+    Returns
+    -------
+    dict
+        The bound, its time and status, and one reward per controller.
+    """
+    from crh_opt.api import simulate
+    from crh_opt.bounding import compute_bound
+    from crh_opt.families import FAMILIES
+
+    sc = FAMILIES[family].generate(seed)
+    b = compute_bound(sc, "certified")
+    runs = []
+    for policy, formulation, solver in controllers:
+        res = simulate(sc, solver, None, formulation, seed, policy=policy)
+        runs.append({"policy": policy, "formulation": formulation, "solver": solver,
+                     "reward": res.total_reward})
+    return {"family": family, "seed": seed, "bound": b.bound, "status": b.status,
+            "bound_s": b.elapsed_s, "runs": runs}
+
+
+def plan(missions: int) -> list[tuple[str, int, list[tuple[str, str | None, str | None]]]]:
+    """Spread ``missions`` simulated missions over the families, each a rotation of controllers.
+
+    Parameters
+    ----------
+    missions : int
+        Simulated missions wanted in all.
+
+    Returns
+    -------
+    list of tuple
+        ``(family, seed, controllers)`` tasks.
+    """
+    tasks = []
+    per_family = missions // len(FAMILY_NAMES)
+    for f in FAMILY_NAMES:
+        ctrl = [c for c in CONTROLLERS if f in SMALL or c not in SLOW]
+        seeds = max(1, per_family // len(ctrl))
+        tasks += [(f, s, ctrl) for s in range(seeds)]
+    return tasks
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the check and write the report (module docstring)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--missions", type=int, default=5200)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", default=str(ROOT / "reports" / "certified"))
+    args = ap.parse_args(argv)
+    tasks = plan(args.missions)
+    started = time.perf_counter()
+    rows: list[dict[str, Any]] = []
+    if args.workers > 1:
+        from dask.distributed import Client, LocalCluster
+
+        with LocalCluster(n_workers=args.workers, threads_per_worker=1,
+                          processes=True) as cluster, Client(cluster) as client:
+            futures = [client.submit(run_mission, *t, pure=False) for t in tasks]
+            rows = client.gather(futures)
+    else:
+        rows = [run_mission(*t) for t in tasks]
+    wall = time.perf_counter() - started
+    doc = summarise(rows, wall)
+    Path(args.out + ".json").write_text(json.dumps(doc, indent=1) + "\n")
+    Path(args.out + ".md").write_text(markdown(doc))
+    print(markdown(doc))
+    return 0 if doc["violations"] == 0 else 1
+
+
+def summarise(rows: list[dict[str, Any]], wall: float) -> dict[str, Any]:
+    """Violations and usefulness per family."""
+    violations, fams = [], {}
+    simulated = 0
+    for r in rows:
+        if r["bound"] is None:
+            continue
+        best = max(x["reward"] for x in r["runs"])
+        simulated += len(r["runs"])
+        for x in r["runs"]:
+            if x["reward"] > r["bound"] * (1 + 1e-9) + 1e-9:
+                violations.append({**x, "family": r["family"], "seed": r["seed"],
+                                   "bound": r["bound"]})
+        f = fams.setdefault(r["family"], {"ratio": [], "useful": [], "bound_s": []})
+        f["ratio"].extend(x["reward"] / r["bound"] for x in r["runs"] if r["bound"] > 0)
+        if best > 0:
+            f["useful"].append(r["bound"] / best)
+        f["bound_s"].append(r["bound_s"])
+    families = []
+    for name, f in fams.items():
+        families.append({
+            "family": name, "missions": len(f["useful"]), "simulated": len(f["ratio"]),
+            "reward_over_bound_max": max(f["ratio"]),
+            "reward_over_bound_median": statistics.median(f["ratio"]),
+            "bound_over_best_median": statistics.median(f["useful"]),
+            "bound_over_best_max": max(f["useful"]),
+            "bound_s_median": statistics.median(f["bound_s"])})
+    useful = [u for f in fams.values() for u in f["useful"]]
+    return {"command": "python -m benchmarks.bench_certified " + " ".join(sys.argv[1:]),
+            "simulated_missions": simulated, "scenarios": len(rows),
+            "violations": len(violations), "violation_rows": violations[:20],
+            "bound_over_best_median": statistics.median(useful) if useful else None,
+            "families": families, "wall_s": wall}
+
+
+def markdown(doc: dict[str, Any]) -> str:
+    """The report."""
+    lines = ["# The certified bound, tried on simulated missions", "",
+             f"Command: `{doc['command']}` ({doc['wall_s']:.0f} s).", "",
+             f"{doc['simulated_missions']} simulated missions on {doc['scenarios']} scenarios "
+             f"(every formulation with its default solver, every P_k solver on `paper`, both "
+             f"baseline policies): **{doc['violations']} exceed the bound**.", "",
+             f"Median bound / best simulated reward of a scenario: "
+             f"{doc['bound_over_best_median']:.3f}.", "",
+             "| family | scenarios | simulated | reward / bound max | median | bound / best "
+             "median | max | bound s (median) |", "|---|---|---|---|---|---|---|---|"]
+    for f in doc["families"]:
+        lines.append(f"| {f['family']} | {f['missions']} | {f['simulated']} | "
+                     f"{f['reward_over_bound_max']:.3f} | {f['reward_over_bound_median']:.3f} | "
+                     f"{f['bound_over_best_median']:.3f} | {f['bound_over_best_max']:.3f} | "
+                     f"{f['bound_s_median']:.2f} |")
+    lines += ["", "Moving-target families are not listed: the certified bound refuses them "
+              "(status `unsupported`).", ""]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

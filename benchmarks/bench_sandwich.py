@@ -1,0 +1,135 @@
+"""The sandwich at team scale: best feasible reward, CRH, and the certified bound, per mission.
+
+Command: ``python -m benchmarks.bench_sandwich [--missions K]``. Writes ``reports/sandwich.md``
+and ``reports/sandwich.json``.
+
+On the team families of the team-scale issue (`crh_opt.families`: ``m4n16``, ``m10n50``,
+``m50n200``, area 20 sqrt(N/4), T = 400) each mission is simulated under the team formulation
+(``recommended``'s team counterpart, `--formulation team`) and the routing policy (OR-Tools
+team orienteering re-planned at events; at m50n200 its first-solution setting, as in
+`benchmarks.bench_scale`); the best of the two is the *best feasible* value, a simulated
+expected reward. The certified bound (`bounds.certified`) holds for every controller; the
+optimum lies between the two, so ``certified / best feasible`` is the most either can be off.
+The simple bound (each target at its earliest possible capture) is printed beside it. The step
+model's bounds are not in this table: at M > 2 the step model moves one pair at a time and
+bounds a different quantity.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+FAMILIES_RUN = {"m4n16": 10, "m10n50": 5, "m50n200": 1}
+FAST_ROUTING = {"m50n200": "routing:solution_limit=1,gls_solutions=0,neighbors=10"}
+TARGETS = {"m10n50": 1.3, "m50n200": 1.5}
+# Column generation iterations of the certified bound per family (every iterate is a valid
+# bound; at m50n200 one pricing pass is ~1e9 label updates).
+CERTIFIED_OPTIONS = {"m50n200": {"max_iterations": 25}}
+
+
+def run(family: str, seed: int) -> dict[str, Any]:
+    """One mission's row.
+
+    Parameters
+    ----------
+    family : str
+        Registered family.
+    seed : int
+        Mission seed.
+
+    Returns
+    -------
+    dict
+        Rewards, bounds, ratios and times.
+    """
+    from crh_opt.api import simulate
+    from crh_opt.bounding import compute_bound
+    from crh_opt.families import FAMILIES
+
+    sc = FAMILIES[family].generate(seed)
+    team = simulate(sc, None, None, "team", seed)
+    routing = simulate(sc, seed=seed, policy=FAST_ROUTING.get(family, "routing"))
+    cert = compute_bound(sc, "certified", CERTIFIED_OPTIONS.get(family))
+    best = max(team.total_reward, routing.total_reward)
+    return {"family": family, "seed": seed, "team": team.total_reward,
+            "routing": routing.total_reward, "best_feasible": best,
+            "certified": cert.bound, "simple": cert.info.get("simple"),
+            "status": cert.status, "certified_s": cert.elapsed_s,
+            "iterations": cert.info.get("iterations"),
+            "ratio": cert.bound / best if cert.bound is not None and best > 0 else None}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run and write the report (module docstring)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--missions", type=int, default=None,
+                    help="missions per family (default: 10, 5 and 1)")
+    ap.add_argument("--out", default=str(ROOT / "reports" / "sandwich"))
+    args = ap.parse_args(argv)
+    started = time.perf_counter()
+    rows = []
+    for fam, k in FAMILIES_RUN.items():
+        for seed in range(args.missions or k):
+            rows.append(run(fam, seed))
+            r = rows[-1]
+            print(f"{fam} {seed}: best feasible {r['best_feasible']:.1f}, certified "
+                  f"{r['certified']:.1f} ({r['ratio']:.3f}, {r['certified_s']:.0f} s)",
+                  flush=True)
+    doc = summarise(rows, time.perf_counter() - started,
+                    "python -m benchmarks.bench_sandwich " + " ".join(sys.argv[1:]))
+    Path(args.out + ".json").write_text(json.dumps(doc, indent=1) + "\n")
+    Path(args.out + ".md").write_text(markdown(doc))
+    print(markdown(doc))
+    return 0
+
+
+def summarise(rows: list[dict[str, Any]], wall: float, command: str) -> dict[str, Any]:
+    """Per family: median and max of certified / best feasible, and the targets."""
+    fams = []
+    for fam in dict.fromkeys(r["family"] for r in rows):
+        rs = [r for r in rows if r["family"] == fam and r["ratio"] is not None]
+        ratios = [r["ratio"] for r in rs]
+        med = statistics.median(ratios)
+        limit = TARGETS.get(fam)
+        fams.append({"family": fam, "missions": len(rs), "ratio_median": med,
+                     "ratio_max": max(ratios),
+                     "simple_ratio_median": statistics.median(
+                         [r["simple"] / r["best_feasible"] for r in rs]),
+                     "certified_s_median": statistics.median([r["certified_s"] for r in rs]),
+                     "target": limit, "met": None if limit is None else med <= limit})
+    return {"command": command, "wall_s": wall, "families": fams, "rows": rows}
+
+
+def markdown(doc: dict[str, Any]) -> str:
+    """The report."""
+    lines = ["# Sandwich at team scale: best feasible against the certified bound", "",
+             f"Command: `{doc['command']}` ({doc['wall_s']:.0f} s).", "",
+             "Best feasible: the better of the team formulation and the routing policy, "
+             "simulated. Certified: `bounds.certified`, valid for every controller.", "",
+             "| family | missions | certified / best feasible, median | max | simple bound / "
+             "best feasible | certified s (median) | target | met |",
+             "|---|---|---|---|---|---|---|---|"]
+    for f in doc["families"]:
+        target = "-" if f["target"] is None else f"<= {f['target']}"
+        met = "-" if f["met"] is None else ("yes" if f["met"] else "**no**")
+        lines.append(f"| {f['family']} | {f['missions']} | {f['ratio_median']:.3f} | "
+                     f"{f['ratio_max']:.3f} | {f['simple_ratio_median']:.3f} | "
+                     f"{f['certified_s_median']:.0f} | {target} | {met} |")
+    lines += ["", "| family | seed | team | routing | best feasible | certified | ratio | "
+              "CG iterations | status |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in doc["rows"]:
+        lines.append(f"| {r['family']} | {r['seed']} | {r['team']:.1f} | {r['routing']:.1f} | "
+                     f"{r['best_feasible']:.1f} | {r['certified']:.1f} | {r['ratio']:.3f} | "
+                     f"{r['iterations']} | {r['status']} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,384 @@
+"""Compiled pricing of the route bound (`bounds.route`): region geometry and the labelling DP.
+
+The derivation of every number computed here is in the `bounds.route` docstring; this module only
+implements it. Layout of the label array ``val`` (and of ``pred``), shape ``(S, N, P, D, K)``
+with ``D = 2N + 4`` (twice that for M >= 3, the upper half for labels whose idle vehicles never
+moved):
+
+- ``n``: the label is a walk of ``n + 1`` visits (the first ``n + 1`` visits of a sequence);
+- ``k``: its last target; ``q``: the ordered (lead, helper) pair of that visit (``pairs[q]``);
+- ``e``: what is known of the helper's position at that visit (*helper region*):
+  ``e = j < N``: on the segment from ``y_k`` towards ``y_j`` (the helper led the previous visit,
+  to ``j``); ``N <= e < 2N``: in the sector at ``y_k`` towards ``y_{e-N}`` (the helper helped the
+  previous visit, to ``e - N``, worth ``p_max``); ``e = 2N``: in the disk of radius ``rho_k``;
+  ``e = 2N + 1``: nothing (the visit was worth ``p_min``); ``e = 2N + 2`` / ``2N + 3``: the
+  label is a first visit (worth ``p_max`` / ``p_min``) and the helper's position is exact;
+- ``s``: time slot; the label's true visit time is at least ``G_s = g0 + s dt``.
+
+``val`` holds the largest Lagrangian value (gains minus multipliers) of a walk reaching the
+label, ``-inf`` when none does; ``pred`` the flat index of the predecessor label in layer
+``n - 1`` (-1 for first visits).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+NEG = -np.inf
+# Every time lower bound is lowered by this relative amount before it is mapped to a slot, so
+# that floating-point rounding in distances can never push a label into a later slot.
+TIME_SLACK = 1e-9
+
+
+@nb.njit(cache=True)
+def _seg_dist(px: float, py: float, ux: float, uy: float, r: float) -> float:
+    """Distance from the point (px, py) (relative to the segment's origin) to [0, r u]."""
+    t = px * ux + py * uy
+    if t <= 0.0:
+        return math.sqrt(px * px + py * py)
+    if t >= r:
+        dx = px - r * ux
+        dy = py - r * uy
+        return math.sqrt(dx * dx + dy * dy)
+    dx = px - t * ux
+    dy = py - t * uy
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@nb.njit(cache=True)
+def _sector_dist(px: float, py: float, ux: float, uy: float, theta: float, r: float) -> float:
+    """Distance from (px, py) to the sector {h w : 0 <= h <= r, angle(w, u) <= theta}."""
+    norm = math.sqrt(px * px + py * py)
+    if norm == 0.0 or r <= 0.0:
+        return norm
+    cosphi = (px * ux + py * uy) / norm
+    cosphi = min(1.0, max(-1.0, cosphi))
+    phi = math.acos(cosphi)
+    if phi <= theta:
+        return max(norm - r, 0.0)
+    # Nearest point is on the boundary ray at angle theta on the point's side.
+    delta = phi - theta
+    along = norm * math.cos(delta)
+    if along <= 0.0:
+        return norm
+    if along >= r:
+        # Law of cosines to the ray's end point.
+        d2 = norm * norm + r * r - 2.0 * norm * r * math.cos(delta)
+        return math.sqrt(max(d2, 0.0))
+    return norm * math.sin(delta)
+
+
+@nb.njit(cache=True)
+def region_distances(targets: np.ndarray, dist: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """``RD[k, e, l]``: a lower bound on the distance from ``y_l`` to helper region ``e`` at ``k``.
+
+    Parameters
+    ----------
+    targets : numpy.ndarray
+        Target points, (N, 2).
+    dist : numpy.ndarray
+        Target distances, (N, N).
+    rho : numpy.ndarray
+        ``rho_k``, the largest ``d*`` of target k over pairs, (N,).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 2N + 2, N); the unknown region (``e = 2N + 1``) gets 0 (never read).
+    """
+    n = targets.shape[0]
+    d = 2 * n + 2
+    out = np.zeros((n, d, n))
+    for k in range(n):
+        for j in range(n):
+            if j == k:
+                continue
+            ljk = dist[j, k]
+            if ljk > 0.0:
+                ux = (targets[j, 0] - targets[k, 0]) / ljk
+                uy = (targets[j, 1] - targets[k, 1]) / ljk
+            else:
+                ux = 1.0
+                uy = 0.0
+            rseg = min(rho[k], ljk)
+            if ljk > rho[j]:
+                theta = math.asin(rho[j] / ljk)
+            else:
+                theta = math.pi
+            for l_ in range(n):
+                px = targets[l_, 0] - targets[k, 0]
+                py = targets[l_, 1] - targets[k, 1]
+                if ljk > 0.0:
+                    out[k, j, l_] = _seg_dist(px, py, ux, uy, rseg)
+                    out[k, n + j, l_] = _sector_dist(px, py, ux, uy, theta, rho[k])
+                else:
+                    out[k, j, l_] = dist[k, l_]
+                    out[k, n + j, l_] = max(dist[k, l_] - rho[k], 0.0)
+        for l_ in range(n):
+            out[k, 2 * n, l_] = max(dist[k, l_] - rho[k], 0.0)
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _slot(t: float, g0: float, dt: float, kk: int) -> int:
+    """Largest slot s with ``G_s <= t`` (after the safety slack), clipped to [0, K - 1]."""
+    t = t - TIME_SLACK * (1.0 + abs(t))
+    x = (t - g0) / dt
+    if x <= 0.0:
+        return 0
+    if x >= kk - 1:
+        return kk - 1
+    s = int(x)  # x > 0: truncation is the floor
+    while s > 0 and g0 + s * dt > t:
+        s -= 1
+    return s
+
+
+@nb.njit(cache=True)
+def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
+          gmin: np.ndarray, first_g: np.ndarray, lead_t: np.ndarray, help_t: np.ndarray,
+          first_ok: np.ndarray,
+          pos_t: np.ndarray, dist: np.ndarray, rd: np.ndarray, fd: np.ndarray,
+          start_d: np.ndarray, speeds: np.ndarray,
+          pairs: np.ndarray, dstar: np.ndarray, g0: float, dt: float,
+          tail: np.ndarray) -> tuple[float, int, int]:
+    """Fill the label array for multipliers ``lam``; return the best Lagrangian walk value.
+
+    Parameters
+    ----------
+    val, pred : numpy.ndarray
+        Label values and predecessors, (S, N, P, D, K), overwritten.
+    lam : numpy.ndarray
+        Multipliers, (N,), >= 0.
+    gmax, gmin : numpy.ndarray
+        ``p_max R_k(G_s)`` and ``p_min R_k(G_s)`` per (target, pair, slot), (N, P, K).
+    first_g : numpy.ndarray
+        ``p_max R_k(t_1)`` and ``p_min R_k(t_1)`` of a first visit at its exact time ``t_1``,
+        (2, N, P).
+    lead_t : numpy.ndarray
+        ``A_ck = t0 + d_ck / V_c``, (M, N).
+    help_t : numpy.ndarray
+        ``B_qk = t0 + (d_dk - d*_kq) / V_d`` for the helper d of pair q, (N, P).
+    first_ok : numpy.ndarray
+        What a first visit of k by pair q can be worth: bit 1 p_max (``A >= B``), bit 2
+        p_min (``A <= B``), int64 (N, P).
+    pos_t : numpy.ndarray
+        Position times ``T_1..T_S``, (S,).
+    dist : numpy.ndarray
+        Target distances, (N, N).
+    rd : numpy.ndarray
+        Region distances (`region_distances`), (N, 2N + 2, N).
+    fd : numpy.ndarray
+        Distance from the helper's exact position after a first visit of k by pair q to
+        ``y_l``, (N, P, N).
+    speeds : numpy.ndarray
+        (M,).
+    pairs : numpy.ndarray
+        (P, 2).
+    start_d : numpy.ndarray
+        Start distances ``|x_i - y_j|``, (M, N).
+    dstar : numpy.ndarray
+        ``d*`` per (target, pair), (N, P).
+    g0, dt : float
+        The grid ``G_s = g0 + s dt``.
+    tail : numpy.ndarray
+        Bound on what the visits after the last layer can add, per slot, (K,) (zeros when the
+        layers cover every visit).
+
+    Returns
+    -------
+    tuple
+        (best value over every label, max(0, .) not applied; its layer; its flat index).
+    """
+    ns, n, p, d, kk = val.shape
+    dbase = 2 * n + 4
+    idle = d == 2 * dbase     # M >= 3: labels also say whether the idle vehicles are unmoved
+    unknown = 2 * n + 1
+    disk = 2 * n
+    first_max = 2 * n + 2
+    first_min = 2 * n + 3
+    fresh0 = dbase if idle else 0
+    val[:] = NEG
+    pred[:] = -1
+    per_layer = n * p * d * kk
+    # First visits, from the start positions (exact times).
+    for k in range(n):
+        for q in range(p):
+            c = pairs[q, 0]
+            t = max(lead_t[c, k], pos_t[0])
+            s = _slot(t, g0, dt, kk)
+            if first_ok[k, q] & 1:
+                v2 = first_g[0, k, q] - lam[k]
+                if v2 > val[0, k, q, first_max + fresh0, s]:
+                    val[0, k, q, first_max + fresh0, s] = v2
+            if first_ok[k, q] & 2:
+                v = first_g[1, k, q] - lam[k]
+                if v > val[0, k, q, first_min + fresh0, s]:
+                    val[0, k, q, first_min + fresh0, s] = v
+    for layer in range(ns - 1):
+        tnext = pos_t[layer + 1]
+        for k in range(n):
+            for q in range(p):
+                a = pairs[q, 0]
+                b = pairs[q, 1]
+                for ef in range(d):
+                    fresh = ef >= dbase
+                    e = ef - dbase if fresh else ef
+                    known = e != unknown
+                    near = known and e != first_min
+                    if e < n:
+                        prev = e
+                    elif e < 2 * n:
+                        prev = e - n
+                    else:
+                        prev = -1
+                    run = NEG
+                    for s in range(kk):
+                        v = val[layer, k, q, ef, s]
+                        if v <= run:
+                            continue
+                        run = v
+                        here = ((k * p + q) * d + ef) * kk + s
+                        t = g0 + s * dt
+                        for l_ in range(n):
+                            if l_ == k or l_ == prev:
+                                continue
+                            lkl = dist[k, l_]
+                            if e < first_max:
+                                dreg = rd[k, e, l_]
+                            else:
+                                dreg = fd[k, q, l_]
+                            lam_l = lam[l_]
+                            for q2 in range(p):
+                                c = pairs[q2, 0]
+                                h = pairs[q2, 1]
+                                same = (c == a or c == b) and (h == a or h == b)
+                                keep = dbase if fresh and same else 0
+                                tl_exact = math.inf
+                                if c == a:
+                                    tl = t + lkl / speeds[c]
+                                    tl_exact = tl
+                                elif c == b and known:
+                                    tl = t + dreg / speeds[c]
+                                elif c != b and fresh:
+                                    # An idle vehicle that never moved: exactly at its start.
+                                    tl = t + start_d[c, l_] / speeds[c]
+                                    tl_exact = tl
+                                else:
+                                    tl = t
+                                tl = max(tl, lead_t[c, l_], tnext)
+                                s1 = _slot(tl, g0, dt, kk)
+                                v1 = v + gmin[l_, q2, s1] - lam_l
+                                if v1 > val[layer + 1, l_, q2, unknown + keep, s1]:
+                                    val[layer + 1, l_, q2, unknown + keep, s1] = v1
+                                    pred[layer + 1, l_, q2, unknown + keep, s1] = here
+                                if h == a:
+                                    th = t + (lkl - dstar[l_, q2]) / speeds[h]
+                                    e2 = k
+                                elif h == b and known:
+                                    th = t + (dreg - dstar[l_, q2]) / speeds[h]
+                                    e2 = n + k if near else disk
+                                elif h != b and fresh:
+                                    th = t + (start_d[h, l_] - dstar[l_, q2]) / speeds[h]
+                                    e2 = disk
+                                else:
+                                    th = t
+                                    e2 = disk
+                                if th > tl_exact + TIME_SLACK * (1.0 + abs(th)):
+                                    # The lead's flight is exact: the helper cannot wait.
+                                    continue
+                                e2 += keep
+                                th = max(th, tl, help_t[l_, q2])
+                                s2 = _slot(th, g0, dt, kk)
+                                v2 = v + gmax[l_, q2, s2] - lam_l
+                                if v2 > val[layer + 1, l_, q2, e2, s2]:
+                                    val[layer + 1, l_, q2, e2, s2] = v2
+                                    pred[layer + 1, l_, q2, e2, s2] = here
+    best = 0.0
+    best_layer = -1
+    best_idx = -1
+    for layer in range(ns):
+        flat = val[layer].ravel()
+        last = layer == ns - 1
+        for i in range(per_layer):
+            v = flat[i]
+            if v == NEG:
+                continue
+            if last:
+                v = v + tail[i % kk]
+            if v > best:
+                best = v
+                best_layer = layer
+                best_idx = i
+    return best, best_layer, best_idx
+
+
+@nb.njit(cache=True)
+def best_ends(val: np.ndarray, tail: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Best label per last target over every layer (for extra columns).
+
+    Parameters
+    ----------
+    val : numpy.ndarray
+        Label values, (S, N, P, D, K).
+    tail : numpy.ndarray
+        Tail bound per slot for the last layer, (K,).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Per target: best value (``-inf`` if none), its layer, its flat index within the layer.
+    """
+    ns, n, p, d, kk = val.shape
+    out_v = np.full(n, NEG)
+    out_l = np.full(n, -1, dtype=np.int64)
+    out_i = np.full(n, -1, dtype=np.int64)
+    block = p * d * kk
+    for layer in range(ns):
+        flat = val[layer].ravel()
+        last = layer == ns - 1
+        for i in range(n * block):
+            v = flat[i]
+            if v == NEG:
+                continue
+            if last:
+                v = v + tail[i % kk]
+            k = i // block
+            if v > out_v[k]:
+                out_v[k] = v
+                out_l[k] = layer
+                out_i[k] = i
+    return out_v, out_l, out_i
+
+
+@nb.njit(cache=True)
+def backtrack(pred: np.ndarray, layer: int, idx: int) -> np.ndarray:
+    """Targets of the walk ending at label (``layer``, flat ``idx``), first visit first.
+
+    Parameters
+    ----------
+    pred : numpy.ndarray
+        Predecessors from `price`, (S, N, P, D, K).
+    layer : int
+        Layer of the last label.
+    idx : int
+        Its flat index within the layer.
+
+    Returns
+    -------
+    numpy.ndarray
+        int64 (layer + 1,).
+    """
+    _ns, _n, p, d, kk = pred.shape
+    block = p * d * kk
+    out = np.empty(layer + 1, dtype=np.int64)
+    i = idx
+    for n_ in range(layer, -1, -1):
+        out[n_] = i // block
+        if n_ > 0:
+            flat = pred[n_].ravel()
+            i = flat[i]
+    return out

@@ -1,0 +1,431 @@
+"""Route bound: a Lagrangian relaxation of the step model's sequences, priced by a labelling DP.
+
+Notation of `bounds.model` and `bounds.relaxation`: start time ``t0``, vehicles at ``x_i`` with
+speeds ``V_i``, targets ``y_j``, ``L_jk = |y_j - y_k|``, ``R_j`` non-increasing, ``d*, p_max,
+p_min`` per (target, ordered pair), ``rho_j = max`` over pairs of ``d*_j``, ``A_cj = t0 + |x_c -
+y_j| / V_c``, ``B_qj = t0 + (|x_d - y_j| - d*_jq) / V_d`` for the helper d of pair q, ``T_n``
+the position times (the n-th visit of any sequence is at ``tau_n >= T_n``).
+
+What the DP follows (one *label* per visit of a sequence)
+---------------------------------------------------------
+Take any sequence of the pair model (M = 2 or 3 here) and its visits ``1..N`` in order, visit n
+to target ``k_n`` by pair ``q_n = (a_n, b_n)`` at time ``tau_n``. Map visit n to the label
+``(n, k_n, q_n, e_n, s_n)`` where ``s_n`` is the slot with ``G_s <= tau_n`` (``G_s = g0 + s dt``,
+``g0 <= min_j E_j``; the last slot takes every later time) and ``e_n`` records a set that
+contains the helper's position ``z_n`` at ``tau_n`` (the lead is exactly on ``y_{k_n}``):
+
+- *first visit* (n = 1): every vehicle starts at ``x_i``, so ``tau_1 = A_{a k}`` exactly, the
+  helper flew straight towards ``y_k`` for that time and ``z_1`` is a known point; the visit is
+  worth ``p_max`` iff ``tau_1 > B`` (``e`` = first/p_max or first/p_min);
+- visit worth ``p_min``: nothing is recorded (``e`` = unknown);
+- visit worth ``p_max`` whose helper led visit n - 1 (it was exactly on ``y_j``, ``j =
+  k_{n-1}``, and flew straight towards ``y_k``, stopping on it): ``z_n`` is on the segment from
+  ``y_k`` towards ``y_j`` of length ``min(rho_k, L_jk)`` (``|z_n - y_k| < d* <= rho_k``);
+- visit worth ``p_max`` whose helper also helped visit n - 1, and that visit was worth ``p_max``
+  (or was a first visit worth ``p_max``): then ``z_{n-1}`` was within ``rho_j`` of ``y_j``, the
+  helper flew straight towards ``y_k``, so ``z_n`` lies in the sector at ``y_k`` whose axis points
+  at ``y_j``, half-angle ``asin(rho_j / L_jk)`` (all directions if ``L_jk <= rho_j``), radius
+  ``rho_k``;
+- any other visit worth ``p_max``: ``z_n`` is in the disk of radius ``rho_k`` around ``y_k``.
+
+For M = 3 the label also says whether the vehicle outside the pair has never moved (every visit
+so far used the same two vehicles), in which case it is exactly at its start. Each recorded set
+``Z`` gives a lower bound ``dist(y_l, Z)`` on the distance from that vehicle to any ``y_l``
+(point to segment / sector / disk, `bounds.kernels.route_dp.region_distances`).
+
+Transitions (visit n -> visit n + 1 to l by pair (c, h)) only use facts every sequence obeys:
+vehicles move at most at full speed, the lead's flight is ``|pos_c - y_l| / V_c``, and the
+helper must end within ``d*`` of ``y_l`` for ``p_max``. With ``t = tau_n >= G_s``:
+
+- lead time: ``tau_{n+1} >= t + |y_k - y_l| / V_c`` if c led visit n (exact flight), ``>= t +
+  dist(y_l, Z) / V_c`` if c was its helper, ``>= t + |x_c - y_l| / V_c`` if c never moved
+  (M = 3, exact), else ``>= t``; always ``>= A_cl`` and ``>= T_{n+1}``;
+- for ``p_max`` also: ``tau_{n+1} >= t + (D - d*_l) / V_h`` with D the same kind of lower bound
+  on the helper's distance to ``y_l``, and ``>= B_{q l}``; when the lead's flight is exact and this
+  helper time exceeds it, ``p_max`` is impossible (the lead cannot wait) and the transition is
+  dropped;
+- a label never returns to the target it came from (``l != k_{n-1}`` when ``e`` names it): a
+  sequence visits each target once.
+
+Each bound is a lower bound on ``tau_{n+1}`` given a lower bound ``G_s`` on ``tau_n`` (all are
+non-decreasing in t), so mapping it to the largest slot start below it (after subtracting a
+``1e-9`` relative slack against rounding) keeps ``G_{s_{n+1}} <= tau_{n+1}``. The visit then
+collects at most ``p R_l(G_{s_{n+1}})`` (R non-increasing), ``p`` the pair's ``p_max`` or
+``p_min`` as the label's type says; a first visit collects ``p R_k(tau_1)`` exactly. So every
+sequence is a *walk* of labels whose gains sum to at least its value.
+
+Lagrangian bound (valid for every multiplier vector)
+----------------------------------------------------
+For ``lambda >= 0`` and any sequence (a walk w that visits each target exactly once),
+``value <= gain(w) = sum_j lambda_j + sum_{visits}(gain - lambda_{k_n})``. Dropping the
+constraint "each target once" only adds walks (a walk may revisit a target, except straight
+back), so with ``Z(lambda)`` the largest ``sum (gain - lambda)`` over all walks of at most
+``S`` labels (``S = N``: a DP over layers n, slots in increasing order, skipping labels that an
+earlier slot with at least the same value dominates), ``L(lambda) = sum lambda + max(Z, 0)`` is
+at least the optimum, for *every* ``lambda >= 0``. The reported bound is the least
+``L(lambda)`` over the rounds, so stopping early (``max_iterations``, ``time_limit``) keeps it
+valid. If ``S < N`` (``max_steps`` or memory), a walk's visits after layer S are distinct targets
+at times ``>= max(G_s, T_{S+1})``, each worth at most the value ceiling ``F_j`` of
+`bounds.relaxation`, so ``sum_j max(0, F_j(max(G_s, T_{S+1})) - lambda_j)`` is added to the
+last layer's labels.
+
+The multipliers come from column generation: the master LP ``max sum_r c_r x_r`` s.t.
+``sum_r a_jr x_r <= 1`` (a_jr the times walk r visits j), ``sum_r x_r <= 1``, ``x >= 0``, solved
+in its dual form by HiGHS (`scipy.optimize.linprog`); its duals are the next ``lambda``; the DP
+(pricing) returns the best walk per last target as new columns. At convergence ``L`` equals the
+LP optimum over all walks. Only ``L(lambda)``, computed by the DP itself, enters the bound, so
+solver tolerances cannot make it invalid; the final value is raised by ``1e-9`` relative for the
+DP's floating-point sums.
+
+Combination, and what the DP does not cover
+-------------------------------------------
+The result is ``min(route, assignment)`` (both valid). The DP runs for the pair model with
+``M <= max_vehicles`` (3 by default: with M >= 4 consecutive pairs can be disjoint and the
+labels know nothing of the other vehicles, so the DP is slow and no tighter); with more vehicles,
+or targets needing teams of b > 2, the bound is the assignment bound (`bounds.assignment`) and the
+status says so. Moving targets are refused (``unsupported``). The DP's size is
+``S * N * M(M-1) * (2N + 4) [* 2 for M = 3] * slots`` labels; ``max_labels`` coarsens the grid,
+then caps S, so memory stays bounded; above ``max_targets`` (24) the DP is skipped as well: at
+N = 50 its coarse grid gave nothing below the assignment bound after 70 s.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from bounds.assignment import assignment_weights, solve_assignment
+from bounds.feasible import shared_feasible
+from bounds.model import StepModel
+from bounds.options import optional_seconds, positive_count
+from bounds.relaxation import position_times, value_ceiling
+from bounds.result import BoundResult, unsupported_status, with_model_status
+from bounds.timebound import completion_time_lower_bound
+from crh_opt.errors import OptionError
+from crh_opt.reward import reward
+
+
+@dataclass(frozen=True)
+class RouteOptions:
+    """Options of the ``route`` method.
+
+    Attributes
+    ----------
+    max_iterations : int
+        Pricing rounds of the column generation (each one a valid bound; the least is kept).
+    slots : int
+        Most time slots of the DP grid.
+    max_labels : int
+        Most labels (layers x targets x pairs x helper regions x slots) the DP may allocate;
+        the grid is coarsened, then the layers capped, to stay within it (12 bytes a label).
+    max_steps : int
+        Most layers (visits) the DP follows; later visits are bounded by the value ceilings.
+    max_targets : int
+        Largest N the DP runs for (its work grows as N^3 S slots); above it the method returns
+        the assignment bound (status says so).
+    max_vehicles : int
+        Largest M the DP runs for (it tracks the pair of each visit: M (M - 1) pairs); above
+        it, and for teams of b > 2, the method returns the assignment bound.
+    horizon : float
+        The grid ends at ``t0 + horizon * (feasible completion - t0)``; later visits count at
+        the last grid point.
+    tolerance : float
+        Relative gap between the Lagrangian bound and the master LP at which the column
+        generation stops.
+    time_limit : float or None
+        Opt-in wall-clock limit of the column generation, seconds (None: off). The bound stays
+        valid when it stops it (the status says ``not reproducible``).
+    feasible_time : float or None
+        Opt-in wall-clock limit of the feasible-sequence heuristic, seconds (None: off).
+    """
+
+    max_iterations: int = 60
+    slots: int = 400
+    max_labels: int = 12_000_000
+    max_steps: int = 40
+    max_targets: int = 24
+    max_vehicles: int = 3
+    horizon: float = 1.3
+    tolerance: float = 1e-4
+    time_limit: float | None = None
+    feasible_time: float | None = None
+
+    def __post_init__(self) -> None:
+        owner = "bound route"
+        for name in ("time_limit", "feasible_time"):
+            object.__setattr__(self, name, optional_seconds(getattr(self, name), name, owner))
+        positive_count(self.max_iterations, "max_iterations", owner)
+        positive_count(self.slots, "slots", owner, low=2)
+        positive_count(self.max_labels, "max_labels", owner)
+        positive_count(self.max_steps, "max_steps", owner)
+        positive_count(self.max_vehicles, "max_vehicles", owner, low=2)
+        positive_count(self.max_targets, "max_targets", owner)
+        for name in ("horizon", "tolerance"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                math.isfinite(value) and value > 0
+            ):
+                raise OptionError(f"{owner}: {name} must be a finite number > 0, got {value!r}")
+        if self.horizon < 1.0:
+            raise OptionError(f"{owner}: horizon must be >= 1, got {self.horizon!r}")
+
+
+# Relative and absolute amount added to the reported bound: covers the floating-point rounding
+# of the DP's sums (about 1e-13 relative), so the bound never sits below the optimum by an ulp.
+ROUND_UP = 1e-9
+
+MIN_SLOTS = 16
+
+
+@dataclass
+class _Problem:
+    """Everything the pricing kernel needs, built once per model."""
+
+    gmax: np.ndarray
+    gmin: np.ndarray
+    first_g: np.ndarray
+    lead_t: np.ndarray
+    help_t: np.ndarray
+    first_ok: np.ndarray
+    pos_t: np.ndarray
+    dist: np.ndarray
+    rd: np.ndarray
+    fd: np.ndarray
+    start_d: np.ndarray
+    speeds: np.ndarray
+    pairs: np.ndarray
+    dstar: np.ndarray
+    g0: float
+    dt: float
+    ceiling: np.ndarray
+    steps: int
+    slots: int
+
+
+def _build(model: StepModel, opts: RouteOptions, completion: float | None) -> _Problem:
+    """Grid, gains and times of the DP (module docstring)."""
+    from bounds.kernels.route_dp import region_distances
+
+    n, m = model.num_targets, model.num_vehicles
+    pairs = np.ascontiguousarray(model.pairs, dtype=np.int64)
+    p = pairs.shape[0]
+    a, b = pairs[:, 0], pairs[:, 1]
+    j = np.arange(n)[:, None]
+    d = model.vehicle_distances
+    v = np.asarray(model.speeds, dtype=float)
+    dstar = np.ascontiguousarray(model.d_star[j, a, b], dtype=float)       # (N, P)
+    pmax = np.asarray(model.p_max[j, a, b], dtype=float)
+    pmin = np.asarray(model.p_min[j, a, b], dtype=float)
+    t0 = float(model.start_time)
+    lead_t = np.ascontiguousarray(t0 + d / v[:, None])                      # (M, N)
+    help_t = np.ascontiguousarray(t0 + (d[b, :].T - dstar) / v[b][None, :])  # (N, P)
+    slack = 1e-9 * (1.0 + np.abs(help_t))
+    arrive = lead_t[a, :].T                                                 # (N, P)
+    first_ok = ((arrive >= help_t - slack).astype(np.int64)
+                | (2 * (arrive <= help_t + slack)).astype(np.int64))
+    # Where the helper is after a first visit (exact: it flew straight for the lead's flight).
+    flight = arrive - t0
+    xb = model.vehicle_positions[b]                                        # (P, 2)
+    y = np.asarray(model.target_positions, dtype=float).reshape(n, 2)
+    db = d[b, :].T                                                          # (N, P)
+    travel = v[b][None, :] * flight
+    frac = np.where(db > travel, travel / np.where(db > 0, db, 1.0), 1.0)
+    hpos = xb[None, :, :] + (y[:, None, :] - xb[None, :, :]) * frac[:, :, None]  # (N, P, 2)
+    diff = hpos[:, :, None, :] - y[None, None, :, :]
+    fd = np.sqrt((diff * diff).sum(-1)) * (1.0 - 1e-12)                      # (N, P, N)
+    t_pos = position_times(model)
+    e_min = float(model.earliest_arrival.min())
+    g0 = e_min - 1e-9 * (1.0 + abs(e_min))
+    end = completion if completion is not None and math.isfinite(completion) else t_pos[-1]
+    horizon = max(t0 + opts.horizon * (end - t0), float(t_pos[-1]),
+                  float(model.earliest_arrival.max()))
+    dd = (2 * n + 4) * (2 if m >= 3 else 1)
+    steps = min(n, opts.max_steps)
+    per_slot = n * p * dd
+    while True:
+        slots = min(opts.slots, opts.max_labels // max(steps * per_slot, 1))
+        if slots >= MIN_SLOTS or steps == 1:
+            break
+        steps = max(1, steps // 2)
+    slots = max(slots, 2)
+    dt = max((horizon - g0) / (slots - 1), 1e-12)
+    grid = g0 + dt * np.arange(slots)
+    r = reward(grid[None, :], model.r_max[:, None], model.deadline[:, None],
+               model.alpha[:, None], model.beta[:, None])                   # (N, K)
+    gmax = np.ascontiguousarray(pmax[:, :, None] * r[:, None, :])
+    gmin = np.ascontiguousarray(pmin[:, :, None] * r[:, None, :])
+    # A first visit happens exactly at A_c (its lead flies from its start), which is >= T_1.
+    t1 = np.maximum(arrive, float(t_pos[0]))
+    r1 = reward(t1, model.r_max[:, None], model.deadline[:, None], model.alpha[:, None],
+                model.beta[:, None])
+    first_g = np.ascontiguousarray(np.stack([pmax * r1, pmin * r1]))
+    rho = np.ascontiguousarray(dstar.max(axis=1))
+    dist = np.ascontiguousarray(model.target_distances, dtype=float).reshape(n, n)
+    tpos = np.ascontiguousarray(model.target_positions, dtype=float).reshape(n, 2)
+    rd = region_distances(tpos, dist, rho)
+    if steps < n:
+        # Visits after the last layer: distinct targets at times >= max(G_s, T_{steps+1}).
+        later = value_ceiling(model, np.array([t_pos[steps]]))[:, 0]
+        ceiling = np.minimum(value_ceiling(model, grid), later[:, None])
+    else:
+        ceiling = np.zeros((n, slots))
+    return _Problem(gmax=gmax, gmin=gmin, first_g=first_g, lead_t=lead_t, help_t=help_t,
+                    first_ok=first_ok,
+                    pos_t=np.ascontiguousarray(t_pos[:steps]), dist=dist, rd=rd,
+                    fd=np.ascontiguousarray(fd), start_d=np.ascontiguousarray(d), speeds=v,
+                    pairs=pairs, dstar=dstar, g0=float(g0), dt=float(dt), ceiling=ceiling,
+                    steps=steps, slots=slots)
+
+
+def _master(columns: list[np.ndarray], values: list[float], n: int
+            ) -> tuple[np.ndarray, float, float] | None:
+    """Dual of the restricted master LP: min sum lam + mu s.t. a_r lam + mu >= c_r, >= 0."""
+    from scipy.optimize import linprog
+
+    a = np.array(columns, dtype=float)
+    c = np.array(values, dtype=float)
+    a_ub = -np.hstack([a, np.ones((a.shape[0], 1))])
+    res = linprog(np.ones(n + 1), A_ub=a_ub, b_ub=-c, bounds=[(0, None)] * (n + 1),
+                  method="highs")
+    if res.status != 0 or res.x is None:
+        return None
+    x = np.maximum(res.x, 0.0)
+    return x[:n], float(x[n]), float(res.fun)
+
+
+def _column_generation(model: StepModel, prob: _Problem, opts: RouteOptions,
+                       started: float) -> tuple[float, dict[str, Any]]:
+    """Minimise the Lagrangian bound over the multipliers; return the least value seen."""
+    from bounds.kernels.route_dp import backtrack, best_ends, price
+
+    n = model.num_targets
+    p = prob.pairs.shape[0]
+    shape = (prob.steps, n, p, (2 * n + 4) * (2 if model.num_vehicles >= 3 else 1),
+             prob.slots)
+    val = np.empty(shape)
+    pred = np.empty(shape, dtype=np.int32)
+    lam = np.zeros(n)
+    columns: list[np.ndarray] = []
+    values: list[float] = []
+    seen: set[bytes] = set()
+    best = math.inf
+    history = []
+    master_value = math.nan
+    stop = "max_iterations"
+    deadline = math.inf if opts.time_limit is None else started + opts.time_limit
+    for _it in range(opts.max_iterations):
+        tail = np.maximum(prob.ceiling - lam[:, None], 0.0).sum(axis=0)
+        z, _layer, _idx = price(val, pred, lam, prob.gmax, prob.gmin, prob.first_g, prob.lead_t,
+                                prob.help_t, prob.first_ok, prob.pos_t, prob.dist, prob.rd,
+                                prob.fd, prob.start_d, prob.speeds, prob.pairs, prob.dstar,
+                                prob.g0, prob.dt, tail)
+        bound = math.fsum(lam) + max(z, 0.0)
+        history.append(bound)
+        best = min(best, bound)
+        ends_v, ends_l, ends_i = best_ends(val, tail)
+        added = 0
+        for k in np.argsort(-ends_v):
+            if not math.isfinite(ends_v[k]) or ends_v[k] <= 0.0:
+                break
+            walk = backtrack(pred, int(ends_l[k]), int(ends_i[k]))
+            col = np.bincount(walk, minlength=n).astype(float)
+            tail_part = tail[int(ends_i[k]) % prob.slots] if ends_l[k] == prob.steps - 1 else 0.0
+            # The walk's own value (the tail, when the layers stop early, is not a walk and
+            # stays out of the column; any columns give valid multipliers).
+            value = float(ends_v[k]) - tail_part + float(col @ lam)
+            key = col.tobytes() + np.float64(round(value, 9)).tobytes()
+            if key in seen:
+                continue
+            seen.add(key)
+            columns.append(col)
+            values.append(value)
+            added += 1
+        if not columns:
+            stop = "converged"
+            break
+        sol = _master(columns, values, n)
+        if sol is None:
+            stop = "master_failed"
+            break
+        lam, _mu, master_value = sol
+        if best <= master_value * (1.0 + opts.tolerance) + 1e-12 or added == 0:
+            stop = "converged"
+            break
+        if time.perf_counter() > deadline:
+            stop = "time_limit"
+            break
+    info = {"iterations": len(history), "stop": stop, "master_value": master_value,
+            "history": [float(x) for x in history]}
+    return best, info
+
+
+def route(model: StepModel, options: RouteOptions | None = None,
+          shared: dict[str, Any] | None = None) -> BoundResult:
+    """The route upper bound (module docstring), with a feasible value beside it.
+
+    Parameters
+    ----------
+    model : StepModel
+        The model.
+    options : RouteOptions, optional
+        Grid, iteration and size limits.
+    shared : dict, optional
+        Cache shared between methods on the same model.
+
+    Returns
+    -------
+    BoundResult
+        ``bound`` = min(route bound, assignment bound); ``info`` has both.
+    """
+    opts = options or RouteOptions()
+    shared = shared if shared is not None else {}
+    started = time.perf_counter()
+    n, m = model.num_targets, model.num_vehicles
+    refused = unsupported_status(model)
+    if refused is not None:
+        return BoundResult("route", model, None, refused, time.perf_counter() - started, 0)
+    if n == 0:
+        return BoundResult("route", model, 0.0,
+                           with_model_status("ok: no targets present at the start", model),
+                           time.perf_counter() - started, 0)
+    feas = shared_feasible(model, opts.feasible_time, shared)
+    started = time.perf_counter()
+    _t, c = assignment_weights(model)
+    asg, _mate = solve_assignment(c)
+    info: dict[str, Any] = {"assignment_bound": float(asg), "feasible_s": feas.elapsed_s}
+    status = "ok"
+    if model.needs_teams or m > opts.max_vehicles or n > opts.max_targets:
+        if model.needs_teams:
+            why = "targets need teams of b > 2"
+        elif m > opts.max_vehicles:
+            why = f"M = {m} exceeds max_vehicles = {opts.max_vehicles}"
+        else:
+            why = f"N = {n} exceeds max_targets = {opts.max_targets}"
+        status = f"ok: {why}, so the route DP does not run; the bound is the assignment bound"
+        bound = float(asg)
+        info["route_bound"] = None
+        evaluations = n * n
+    else:
+        from bounds.kernels.route_dp import price  # noqa: F401  (compile before timing)
+
+        prob = _build(model, opts, feas.completion_time)
+        raw, cg = _column_generation(model, prob, opts, started)
+        raw = raw * (1.0 + ROUND_UP) + ROUND_UP
+        info.update(cg)
+        info.update(route_bound=raw, grid_slots=prob.slots, grid_step=prob.dt,
+                    layers=prob.steps)
+        bound = min(raw, float(asg))
+        evaluations = len(cg["history"])
+        if cg["stop"] == "time_limit":
+            status = ("ok: the column generation stopped at its wall-clock limit (the bound "
+                      "is valid; not reproducible)")
+    elapsed = time.perf_counter() - started
+    return BoundResult(
+        method="route", model=model, bound=float(bound),
+        status=with_model_status(status, model), elapsed_s=elapsed, evaluations=evaluations,
+        time_lower_bound=completion_time_lower_bound(model), feasible_value=feas.value,
+        feasible_completion_time=feas.completion_time, info=info)

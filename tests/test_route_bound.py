@@ -1,0 +1,196 @@
+"""The route bound (``bounds.route``): never below the exact optimum, and known answers.
+
+Every instance is bounded by the route method and by the exhaustive search of
+`bounds.exhaustive` (the step model's exact optimum); the route bound must never be below it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from bounds import kernels as K
+from bounds.exhaustive import exhaustive
+from bounds.model import step_model
+from bounds.route import RouteOptions, route
+from crh_opt.errors import OptionError
+from crh_opt.scenario import parse
+
+# Small grids and few rounds keep 300+ instances quick; any options give a valid bound.
+FAST = RouteOptions(slots=48, max_iterations=6)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _compiled() -> None:
+    """Compile (or load) the kernels once, outside every test's own work."""
+    K.warm_up()
+
+
+def random_doc(rng: np.random.Generator, n: int, m: int) -> dict[str, Any]:
+    """A random scenario: uniform or clustered points, unequal speeds, per-target and per-pair
+    capture overrides, p_min > 0 (each with some probability)."""
+    area = float(rng.choice([8.0, 20.0]))
+    together = rng.random() < 0.25
+    base = rng.uniform(0, area, 2)
+    vehicles = []
+    for i in range(m):
+        p = base + rng.normal(0, 0.5, 2) if together else rng.uniform(0, area, 2)
+        speed = float(rng.uniform(0.5, 1.8)) if rng.random() < 0.5 else 1.0
+        vehicles.append({"id": f"v{i}", "position": [float(p[0]), float(p[1])], "speed": speed})
+    cluster = rng.random() < 0.25
+    centre = rng.uniform(0, area, 2)
+    targets = []
+    for j in range(n):
+        y = centre + rng.normal(0, 1.0, 2) if cluster else rng.uniform(0, area, 2)
+        t: dict[str, Any] = {
+            "id": f"t{j}", "position": [float(y[0]), float(y[1])],
+            "reward": float(rng.uniform(20, 60)), "deadline": float(rng.uniform(5, 60)),
+            "alpha": float(rng.uniform(0.2, 1.0)), "beta": float(rng.uniform(0.02, 0.5)),
+            "size": 0.1,
+        }
+        if rng.random() < 0.3:
+            t["capture"] = {"d_star": float(rng.uniform(0.2, 6.0))}
+        targets.append(t)
+    capture: dict[str, Any] = {"d_star": float(rng.uniform(0.5, 4.0)), "p_max": 1.0,
+                               "p_min": 0.0, "decay": 2.0}
+    if rng.random() < 0.35:
+        capture["p_min"] = float(rng.uniform(0.0, 0.5))
+        capture["p_max"] = float(rng.uniform(capture["p_min"], 1.0))
+    if rng.random() < 0.3:
+        capture["pairs"] = [{"vehicles": ["v0", "v1"], "p_max": float(rng.uniform(0.5, 1.0)),
+                             "d_star": float(rng.uniform(0.5, 5.0))}]
+    return {"format": "crh-scenario/1", "name": "random", "mission_time": 120.0,
+            "vehicles": vehicles, "targets": targets, "capture": capture}
+
+
+def random_model(rng: np.random.Generator, n: int, m: int) -> Any:
+    """A step model of a random scenario, from t = 0 or from a later state (t0 > 0)."""
+    sc = parse(random_doc(rng, n, m))
+    if rng.random() < 0.35:
+        t0 = float(rng.uniform(0.5, 20.0))
+        pos = sc.vehicle_positions + rng.normal(0, 3.0, sc.vehicle_positions.shape)
+        return step_model(sc, time=t0, positions=pos)
+    return step_model(sc)
+
+
+@pytest.mark.parametrize("chunk", range(4))
+def test_never_below_exact_optimum(chunk: int) -> None:
+    """On 320 random small instances (N <= 7, M = 2 and 3; unequal speeds, t0 > 0, per-pair
+    capture overrides, p_min > 0, clustered targets) the route bound is at least the exact
+    optimum of the exhaustive search, both with the small test grid and with defaults."""
+    rng = np.random.default_rng(1000 + chunk)
+    checked = 0
+    for k in range(80):
+        m = 2 if k % 3 else 3
+        n = int(rng.integers(1, 8 if m == 2 else 7))
+        model = random_model(rng, n, m)
+        shared: dict[str, Any] = {}
+        exact = exhaustive(model, None, shared)
+        assert exact.ok, exact.status
+        opts = FAST if k % 10 else None
+        res = route(model, opts, shared)
+        assert res.ok, res.status
+        assert res.bound is not None and exact.bound is not None
+        assert res.bound >= exact.bound * (1 - 1e-12) - 1e-12, (chunk, k, res.bound, exact.bound)
+        raw = res.info["route_bound"]
+        assert raw >= exact.bound * (1 - 1e-12) - 1e-12, (chunk, k, raw, exact.bound)
+        for value in res.info["history"]:
+            # Every round's Lagrangian value is a bound by itself.
+            assert value * (1 + 1e-9) + 1e-9 >= exact.bound, (chunk, k, value, exact.bound)
+        assert res.bound <= res.info["assignment_bound"]
+        checked += 1
+    assert checked == 80
+
+
+def test_known_answer_single_target() -> None:
+    """One target, the lead 3 away, the helper already on it: the route bound is the exact
+    value R(3) = 50 (1 - 0.5 * 3 / 30) = 47.5, up to the grid's rounding (below 1e-6)."""
+    doc = {
+        "format": "crh-scenario/1", "name": "one", "mission_time": 100.0,
+        "vehicles": [{"id": "a", "position": [0.0, 0.0], "speed": 1.0},
+                     {"id": "b", "position": [3.0, 0.0], "speed": 1.0}],
+        "targets": [{"id": "t", "position": [3.0, 0.0], "reward": 50.0, "deadline": 30.0,
+                     "alpha": 0.5, "beta": 0.1, "size": 0.1}],
+        "capture": {"d_star": 2.0, "p_max": 1.0, "p_min": 0.0, "decay": 2.0},
+    }
+    model = step_model(parse(doc))
+    res = route(model)
+    assert res.ok
+    assert res.info["route_bound"] == pytest.approx(47.5, rel=1e-6)
+    assert res.bound == pytest.approx(exhaustive(model).bound, rel=1e-6)
+
+
+def test_known_answer_two_targets_on_a_line() -> None:
+    """Both vehicles at the origin, targets at x = 4 and x = 8 (d* = 1, speed 1): the best
+    sequence flies together, 4 then 8, collecting R(4) + R(8); the route bound equals it up to
+    the grid step (no saving is possible: the helper is exactly on the lead)."""
+    doc = {
+        "format": "crh-scenario/1", "name": "line", "mission_time": 100.0,
+        "vehicles": [{"id": "a", "position": [0.0, 0.0], "speed": 1.0},
+                     {"id": "b", "position": [0.0, 0.0], "speed": 1.0}],
+        "targets": [{"id": "t1", "position": [4.0, 0.0], "reward": 50.0, "deadline": 40.0,
+                     "alpha": 0.5, "beta": 0.1, "size": 0.1},
+                    {"id": "t2", "position": [8.0, 0.0], "reward": 50.0, "deadline": 40.0,
+                     "alpha": 0.5, "beta": 0.1, "size": 0.1}],
+        "capture": {"d_star": 1.0, "p_max": 1.0, "p_min": 0.0, "decay": 2.0},
+    }
+    model = step_model(parse(doc))
+    exact = 50.0 * (1 - 0.5 * 4 / 40) + 50.0 * (1 - 0.5 * 8 / 40)
+    assert exhaustive(model).bound == pytest.approx(exact)
+    res = route(model, RouteOptions(slots=2000))
+    assert res.ok
+    # Slot rounding loses at most two grid steps of reward slope (50 * 0.5 / 40 per unit).
+    step = res.info["grid_step"]
+    assert exact <= res.info["route_bound"] <= exact + 2 * 2 * step * 50 * 0.5 / 40 + 1e-6
+
+
+def test_tighter_than_assignment_on_the_benchmark_family() -> None:
+    """On a benchmark instance (N = 6, M = 2) the route bound is within 5 % of the optimum
+    while the assignment bound is not."""
+    rng = np.random.default_rng(0)
+    n, m, area = 6, 2, 20.0
+    tour = 0.7124 * math.sqrt(n * area * area)
+    doc = {  # `benchmarks.bench_bounds.mission`'s family, seed 0
+        "format": "crh-scenario/1", "name": "bench", "mission_time": 4 * tour,
+        "vehicles": [{"id": f"v{i}", "position": [float(x) for x in rng.uniform(0, area, 2)],
+                      "speed": 1.0} for i in range(m)],
+        "targets": [{"id": f"t{j}", "position": [float(x) for x in rng.uniform(0, area, 2)],
+                     "reward": float(rng.uniform(40, 60)),
+                     "deadline": float(rng.uniform(1, 2) * tour), "alpha": 0.5, "beta": 0.1,
+                     "size": 0.1} for j in range(n)],
+        "capture": {"d_star": 2.0, "p_max": 1.0, "p_min": 0.0, "decay": 2.0},
+    }
+    model = step_model(parse(doc))
+    shared: dict[str, Any] = {}
+    exact = exhaustive(model, None, shared).bound
+    res = route(model, None, shared)
+    assert exact is not None and res.bound is not None
+    assert exact <= res.bound <= 1.05 * exact
+    assert res.info["assignment_bound"] > 1.1 * exact
+
+
+def test_falls_back_to_assignment_for_many_vehicles_and_teams() -> None:
+    """With M above max_vehicles the DP does not run: the bound is the assignment bound and
+    the status says so."""
+    rng = np.random.default_rng(7)
+    model = step_model(parse(random_doc(rng, 5, 4)))
+    res = route(model)
+    assert res.ok
+    assert res.info["route_bound"] is None
+    assert res.bound == res.info["assignment_bound"]
+    assert "assignment bound" in res.status
+
+
+def test_empty_and_options() -> None:
+    """No targets gives 0; invalid options are refused with OptionError."""
+    doc = random_doc(np.random.default_rng(3), 1, 2)
+    doc["targets"][0]["appears_at"] = 5.0
+    res = route(step_model(parse(doc)))
+    assert res.bound == 0.0
+    for bad in ({"slots": 1}, {"max_iterations": 0}, {"horizon": 0.5},
+                {"tolerance": math.nan}, {"max_vehicles": 1}, {"time_limit": -1.0}):
+        with pytest.raises(OptionError):
+            RouteOptions(**bad)
