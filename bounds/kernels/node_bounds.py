@@ -69,7 +69,7 @@ import numba as nb
 import numpy as np
 
 from bounds.kernels.hungarian import hungarian_max
-from bounds.kernels.spanning_tree import root_tree_length
+from bounds.kernels.spanning_tree import root_tree_length, shifted_tree_length
 from bounds.model import KernelArrays
 from crh_opt.kernels import reward_scalar
 
@@ -211,55 +211,6 @@ def separation(pos: np.ndarray, arrays: KernelArrays) -> float:
 
 
 @nb.njit(cache=True)
-def shifted_tree_length(rdist: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int,
-                        shift: float, key: np.ndarray, done: np.ndarray) -> float:
-    """Tree over a root (edges ``rdist``) and targets ``idx[:nr]``: edges ``max(d - shift, 0)``.
-
-    Parameters
-    ----------
-    rdist : numpy.ndarray
-        Root-to-target distances, indexed like ``idx``.
-    dtt : numpy.ndarray
-        Target-to-target distances, (N, N).
-    idx : numpy.ndarray
-        Target indices; the first ``nr`` are in the tree.
-    nr : int
-        Number of targets.
-    shift : float
-        Subtracted from every target-to-target edge (floored at 0).
-    key, done : numpy.ndarray
-        Float and boolean scratch, length >= nr.
-
-    Returns
-    -------
-    float
-        The tree length.
-    """
-    for k in range(nr):
-        key[k] = rdist[k]
-        done[k] = False
-    total = 0.0
-    for _ in range(nr):
-        best = INF
-        kb = -1
-        for k in range(nr):
-            if not done[k] and key[k] < best:
-                best = key[k]
-                kb = k
-        done[kb] = True
-        total += best
-        jb = idx[kb]
-        for k in range(nr):
-            if not done[k]:
-                d = dtt[jb, idx[k]] - shift
-                if d < 0.0:
-                    d = 0.0
-                if d < key[k]:
-                    key[k] = d
-    return total
-
-
-@nb.njit(cache=True)
 def _reach(pos: np.ndarray, t: float, j: int, arrays: KernelArrays, dist: np.ndarray
            ) -> tuple[float, float]:
     """Fill ``dist`` with ``d_ij`` for every vehicle i; return ``(r_j, E_j)`` from time ``t``."""
@@ -307,19 +258,20 @@ def _pair_ceiling(arrays: KernelArrays, j: int, t: float, dist: np.ndarray, tt: 
 
 
 @nb.njit(cache=True)
-def _path_bounds(rr: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int, sigma: float,
-                 speed: float, t: float, tk: np.ndarray, nn: np.ndarray, pref: np.ndarray,
-                 rank: np.ndarray) -> None:
-    """Raise ``tk[k - 1]`` to ``t + min_c [r_c + (k - 1 smallest nn'_j, j != c)] / speed``.
+def _tree_prefix(rr: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int, shift: float,
+                 nn: np.ndarray, pref: np.ndarray, rank: np.ndarray, out: np.ndarray) -> None:
+    """``out[k - 1] = min_c [r_c + (sum of the k - 1 smallest nn_j, j != c)]``, k = 1..nr.
 
-    The separation bound on the k-th visit's time (module docstring, *Separation*).
+    ``nn_j = max(min(r_j, min_{j'} |y_j - y_j'| - shift), 0)``: each non-root node's parent
+    edge in a tree over the root and k targets (module docstring; ``shift = 0`` for the
+    position times, the separation sigma for `_path_bounds`).
     """
     for k in range(nr):
         j = idx[k]
         v = rr[k]
         for k2 in range(nr):
             if k2 != k:
-                d = dtt[j, idx[k2]] - sigma
+                d = dtt[j, idx[k2]] - shift
                 if d < v:
                     v = d
         nn[k] = v if v > 0.0 else 0.0
@@ -338,9 +290,23 @@ def _path_bounds(rr: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int, sigm
                 s = rr[c] + pref[k - 1]
             if s < smin:
                 smin = s
-        v = t + smin / speed
-        if v > tk[k - 1]:
-            tk[k - 1] = v
+        out[k - 1] = smin
+
+
+@nb.njit(cache=True)
+def _path_bounds(rr: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int, sigma: float,
+                 speed: float, t: float, tk: np.ndarray, nn: np.ndarray, pref: np.ndarray,
+                 rank: np.ndarray) -> None:
+    """Raise ``tk[k - 1]`` to ``t + min_c [r_c + (k - 1 smallest nn'_j, j != c)] / speed``.
+
+    The separation bound on the k-th visit's time (module docstring, *Separation*).
+    """
+    out = np.empty(nr)
+    _tree_prefix(rr, dtt, idx, nr, sigma, nn, pref, rank, out)
+    for k in range(nr):
+        v = t + out[k] / speed
+        if v > tk[k]:
+            tk[k] = v
 
 
 @nb.njit(cache=True)
@@ -402,36 +368,14 @@ def remaining_bound(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kern
         return total_u
     # Position lower bounds T_k (module docstring).
     nn = sc_f[6]
-    for k in range(nr):
-        j = idx[k]
-        v = rr[k]
-        for k2 in range(nr):
-            if k2 != k:
-                d = dtt[j, idx[k2]]
-                if d < v:
-                    v = d
-        nn[k] = v
-    order = np.argsort(nn[:nr])
     rank = sc.i[1]
-    for q in range(nr):
-        rank[order[q]] = q
     pref = sc_f[7]
-    pref[0] = 0.0
-    for q in range(nr):
-        pref[q + 1] = pref[q] + nn[order[q]]
     esort = np.sort(ee[:nr])
     tk = sc_f[8]
     w = arrays.pair_speed
-    for k in range(1, nr + 1):
-        smin = INF
-        for c in range(nr):
-            if rank[c] < k - 1:
-                s = rr[c] + pref[k] - nn[c]
-            else:
-                s = rr[c] + pref[k - 1]
-            if s < smin:
-                smin = s
-        tk[k - 1] = t + smin / w
+    _tree_prefix(rr, dtt, idx, nr, 0.0, nn, pref, rank, tk)
+    for k in range(nr):
+        tk[k] = t + tk[k] / w
     mst = root_tree_length(rr, dtt, idx, nr, sc_f[9], sc.b)
     tm = t + mst / w
     if tm > tk[nr - 1]:

@@ -37,6 +37,34 @@ def root_tree_length(rdist: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: in
     float
         The tree length.
     """
+    return shifted_tree_length(rdist, dtt, idx, nr, 0.0, key, done)
+
+
+@nb.njit(cache=True)
+def shifted_tree_length(rdist: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int,
+                        shift: float, key: np.ndarray, done: np.ndarray) -> float:
+    """Tree over a root (edges ``rdist``) and targets ``idx[:nr]``: edges ``max(d - shift, 0)``.
+
+    Parameters
+    ----------
+    rdist : numpy.ndarray
+        Root-to-target distances, indexed like ``idx``.
+    dtt : numpy.ndarray
+        Target-to-target distances, (N, N).
+    idx : numpy.ndarray
+        Target indices; the first ``nr`` are in the tree.
+    nr : int
+        Number of targets.
+    shift : float
+        Subtracted from every target-to-target edge (floored at 0).
+    key, done : numpy.ndarray
+        Float and boolean scratch, length >= nr.
+
+    Returns
+    -------
+    float
+        The tree length.
+    """
     for k in range(nr):
         key[k] = rdist[k]
         done[k] = False
@@ -53,7 +81,9 @@ def root_tree_length(rdist: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: in
         jb = idx[kb]
         for k in range(nr):
             if not done[k]:
-                d = dtt[jb, idx[k]]
+                d = dtt[jb, idx[k]] - shift
+                if d < 0.0:
+                    d = 0.0
                 if d < key[k]:
                     key[k] = d
     return total

@@ -19,42 +19,11 @@ import math
 import numba as nb
 import numpy as np
 
+from bounds.kernels.spanning_tree import shifted_tree_length
 from bounds.kernels.visit import apply_visit
 from bounds.model import KernelArrays
 
 INF = np.inf
-
-
-@nb.njit(cache=True)
-def _tree(rr: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int, shift: float,
-          key: np.ndarray, done: np.ndarray) -> float:
-    """Prim's tree over a root (edges ``rr[k]``) and targets ``idx[:nr]``.
-
-    Target-to-target edges are ``max(d - shift, 0)``; ``shift = 0`` is the ordinary minimum
-    spanning tree of root + targets.
-    """
-    for k in range(nr):
-        key[k] = rr[k]
-        done[k] = False
-    total = 0.0
-    for _ in range(nr):
-        best = INF
-        kb = -1
-        for k in range(nr):
-            if not done[k] and key[k] < best:
-                best = key[k]
-                kb = k
-        done[kb] = True
-        total += best
-        jb = idx[kb]
-        for k in range(nr):
-            if not done[k]:
-                d = dtt[jb, idx[k]] - shift
-                if d < 0.0:
-                    d = 0.0
-                if d < key[k]:
-                    key[k] = d
-    return total
 
 
 @nb.njit(cache=True)
@@ -109,14 +78,14 @@ def node_time_bound(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kern
     if nr == 0:
         return t
     dtt = arrays.target_distances
-    tm = t + _tree(rr, dtt, idx, nr, 0.0, key, done) / arrays.pair_speed
+    tm = t + shifted_tree_length(rr, dtt, idx, nr, 0.0, key, done) / arrays.pair_speed
     if tm > best:
         best = tm
     if equal_pair:
         dx = pos[0, 0] - pos[1, 0]
         dy = pos[0, 1] - pos[1, 1]
         sep = math.sqrt(dx * dx + dy * dy)
-        ts = t + _tree(rr, dtt, idx, nr, sep, key, done) / arrays.speeds[0]
+        ts = t + shifted_tree_length(rr, dtt, idx, nr, sep, key, done) / arrays.speeds[0]
         if ts > best:
             best = ts
     return best
