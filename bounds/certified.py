@@ -33,7 +33,8 @@ Step 1: the value of one capture, split into vehicle credits
     shares is at least ``R_j(tau) D_j(h) / b_j``: the credits sum to at least the capture's
     value. With too few vehicles alive the lead's ``pm_j`` term alone covers ``p1_j``. A target
     with ``b_j`` larger than the whole fleet can only be captured alone: its credit is
-    ``R_j(tau) pm_j`` and only one vehicle may claim it.
+    ``R_j(tau) pm_j`` and only one vehicle may claim it (the fleet: the vehicles ever in the
+    mission).
 
 Step 2: relaxed paths, one per vehicle
     A vehicle that takes a level-l credit of j at ``tau`` is within ``r_l`` of ``y_j`` then
@@ -251,24 +252,24 @@ def relaxation(scenario: Scenario, opts: CertifiedOptions) -> Relaxation:
         The data the pricing DP and the master LP need.
     """
     sc = scenario
-    n, m_all = len(sc.targets), len(sc.vehicles)
+    n = len(sc.targets)
     big_t = float(sc.mission_time)
     appear = sc.target_array("appears_at")
     close = np.minimum(sc.vanish_times, big_t)            # last instant a visit may happen
     size = sc.target_array("size")
     y = sc.target_positions
     rj = [sc.target_array(k) for k in ("reward", "deadline", "alpha", "beta")]
-    pm, lift = probability_profile(sc)
-    sc.team_sizes.astype(float)
-    alone = sc.team_sizes > m_all
-    capacity = np.where(alone, 1, sc.team_sizes).astype(np.int64)
-    d0 = np.where(alone, 0.0, lift(np.zeros((n, 1)))[:, 0])
-    top = pm + d0                                          # most one capture of j is worth
     # Vehicles that are ever in the mission.
     starts_at = np.maximum(sc.join_times, 0.0)
     ends_at = np.array(sc.fail_times, dtype=float)
     veh = np.flatnonzero((starts_at <= big_t) & (ends_at > starts_at))
     pair = veh.size == 2
+    pm, lift = probability_profile(sc)
+    # A team larger than the vehicles ever in the mission never forms: lone captures only.
+    alone = sc.team_sizes > veh.size
+    capacity = np.where(alone, 1, sc.team_sizes).astype(np.int64)
+    d0 = np.where(alone, 0.0, lift(np.zeros((n, 1)))[:, 0])
+    top = pm + d0                                          # most one capture of j is worth
     levels = tuple(opts.helper_levels)
     if pair and levels and levels[-1] > PAIR_LAST_LEVEL:
         # A pair's path is one cheap DP, and the lone part D(r_L) is paid on every target:

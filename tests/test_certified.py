@@ -120,3 +120,15 @@ def test_a_pair_bound_is_close_on_table_one() -> None:
         b = certified(sc)
         got = crh_opt.simulate(sc, None, None, "recommended", 0).total_reward
         assert got <= b.bound <= 1.15 * got, (k, got, b.bound)
+
+
+def test_one_vehicle_alive_bounds_the_lone_capture_exactly() -> None:
+    """The second vehicle fails at t = 0: no team ever forms, so the capture is the lead alone
+    at single p_min 0.2, R(9.5) = 50 (1 - 0.5 * 9.5 / 50) = 45.25: the bound is 0.2 of it."""
+    doc = one_target(10.0, 1.0, deadline=50.0)
+    doc["vehicles"][1]["fails_at"] = 0.0
+    doc["capture"]["p_min"] = 0.2
+    sc = parse(doc)
+    want = 0.2 * 50.0 * (1 - 0.5 * 9.5 / 50.0)
+    assert certified(sc).bound == pytest.approx(want, rel=1e-12)
+    assert crh_opt.simulate(sc, None, None, "paper", 0).total_reward == pytest.approx(want)
