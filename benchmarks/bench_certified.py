@@ -1,7 +1,9 @@
 """Try to break the certified bound: simulate many missions and check none exceeds it.
 
 Command: ``python -m benchmarks.bench_certified [--missions N] [--workers W]``. Writes
-``reports/certified.md`` and ``reports/certified.json``.
+``reports/certified.md`` and ``reports/certified.json``; each scenario's row is appended to
+``reports/certified_rows.jsonl`` as it finishes, so a run stopped early (Ctrl-C, a kill) is
+resumed by the same command, and ``--report-only`` summarises the rows so far.
 
 For every family without moving targets (`crh_opt.families.FAMILIES`; the bound refuses moving
 targets) and mission seed, the certified bound is computed once (`bounds.certified`) and the
@@ -40,6 +42,9 @@ FAMILY_NAMES = ["m2n1", "m2n4", "m2n8", "m2n6-emerging", "m3n6-failures",
 # The expensive controllers run on the two smallest families only.
 SLOW = {("crh", "paper", "ipopt"), ("crh", "paper", "scipy-de"), ("assignment", None, None)}
 SMALL = ("m2n1", "m2n4")
+# Teams of 3: the compiled J of the pair formulations does not model b > 2 and they fall back
+# to the (slow) one objective; the team formulation and routing model it.
+ONLY = {"m6n16-b3": [("crh", "team", None), ("routing", None, None)]}
 
 
 def run_mission(family: str, seed: int, controllers: list[tuple[str, str | None, str | None]]
@@ -88,12 +93,16 @@ def plan(missions: int) -> list[tuple[str, int, list[tuple[str, str | None, str 
     list of tuple
         ``(family, seed, controllers)`` tasks.
     """
-    tasks = []
     per_family = missions // len(FAMILY_NAMES)
+    lists = []
     for f in FAMILY_NAMES:
-        ctrl = [c for c in CONTROLLERS if f in SMALL or c not in SLOW]
+        ctrl = ONLY.get(f) or [c for c in CONTROLLERS if f in SMALL or c not in SLOW]
         seeds = max(1, per_family // len(ctrl))
-        tasks += [(f, s, ctrl) for s in range(seeds)]
+        lists.append([(f, s, ctrl) for s in range(seeds)])
+    # Round robin over the families, so that a run stopped early covers all of them.
+    tasks = []
+    for k in range(max(len(x) for x in lists)):
+        tasks += [x[k] for x in lists if k < len(x)]
     return tasks
 
 
@@ -103,19 +112,33 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--missions", type=int, default=5200)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "reports" / "certified"))
+    ap.add_argument("--report-only", action="store_true",
+                    help="summarise the rows written so far, run nothing")
     args = ap.parse_args(argv)
-    tasks = plan(args.missions)
+    rows_path = Path(args.out + "_rows.jsonl")
+    done = {}
+    if rows_path.exists():
+        for line in rows_path.read_text().splitlines():
+            r = json.loads(line)
+            done[(r["family"], r["seed"])] = r
+    tasks = [t for t in plan(args.missions) if (t[0], t[1]) not in done]
     started = time.perf_counter()
-    rows: list[dict[str, Any]] = []
-    if args.workers > 1:
-        from dask.distributed import Client, LocalCluster
+    if tasks and not args.report_only:
+        with rows_path.open("a") as out:
+            if args.workers > 1:
+                from dask.distributed import Client, LocalCluster, as_completed
 
-        with LocalCluster(n_workers=args.workers, threads_per_worker=1,
-                          processes=True) as cluster, Client(cluster) as client:
-            futures = [client.submit(run_mission, *t, pure=False) for t in tasks]
-            rows = client.gather(futures)
-    else:
-        rows = [run_mission(*t) for t in tasks]
+                with LocalCluster(n_workers=args.workers, threads_per_worker=1,
+                                  processes=True) as cluster, Client(cluster) as client:
+                    futures = [client.submit(run_mission, *t, pure=False) for t in tasks]
+                    for fut in as_completed(futures):
+                        out.write(json.dumps(fut.result()) + "\n")
+                        out.flush()
+            else:
+                for t in tasks:
+                    out.write(json.dumps(run_mission(*t)) + "\n")
+                    out.flush()
+    rows = [json.loads(line) for line in rows_path.read_text().splitlines()]
     wall = time.perf_counter() - started
     doc = summarise(rows, wall)
     Path(args.out + ".json").write_text(json.dumps(doc, indent=1) + "\n")
@@ -162,7 +185,8 @@ def summarise(rows: list[dict[str, Any]], wall: float) -> dict[str, Any]:
 def markdown(doc: dict[str, Any]) -> str:
     """The report."""
     lines = ["# The certified bound, tried on simulated missions", "",
-             f"Command: `{doc['command']}` ({doc['wall_s']:.0f} s).", "",
+             f"Command: `{doc['command']}` (this part {doc['wall_s']:.0f} s; rows in "
+             f"`reports/certified_rows.jsonl`).", "",
              f"{doc['simulated_missions']} simulated missions on {doc['scenarios']} scenarios "
              f"(every formulation with its default solver, every P_k solver on `paper`, both "
              f"baseline policies): **{doc['violations']} exceed the bound**.", "",
