@@ -7,7 +7,9 @@ enumeration (``prune=False``, itself checked against an independent brute force 
 from __future__ import annotations
 
 import itertools
+import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -24,6 +26,7 @@ from bounds.options import ExhaustiveOptions
 from crh_opt.scenario import parse
 
 TOL = 1e-9
+DATA = Path(__file__).parent / "data"
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -317,3 +320,18 @@ def test_property_exhaustive_equals_plain_enumeration(seed: int, n: int, m: int,
     arrays = model.kernel_arrays()
     assert close(fast.bound, plain(arrays, 0))
     assert close(fast.min_completion_time, -plain(arrays, 1))
+
+
+
+def test_a_state_reached_at_two_times_keeps_the_earlier() -> None:
+    """A mission (`tests/data/memo_two_times.json`, found by searching random missions of the
+    benchmark family) where the search meets one state first late with more reward collected,
+    then early with less, and only the early one leads to the optimum: the table must compare
+    times as well as rewards. A rule that drops an earlier state for a later one with at least
+    its reward returns 217.00 here instead of 219.47."""
+    sc = parse(json.loads((DATA / "memo_two_times.json").read_text()))
+    arrays = step_model(sc).kernel_arrays()
+    value, drops = pruned(arrays, 0, memo_bits(len(sc.targets)))
+    assert drops > 0
+    assert close(value, plain(arrays, 0))
+    assert math.isclose(value, 219.46797100526373, rel_tol=1e-9)

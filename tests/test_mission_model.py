@@ -1,4 +1,4 @@
-"""The rest of the paper's mission model: moving and vanishing targets, teams of b, joining vehicles.
+"""The rest of the paper's mission model: moving and vanishing targets, teams of b, joiners.
 
 Known answers where they are easy (a moving target met head-on, a target that vanishes before
 anyone can reach it), a fine time-stepping reference for exact visits of moving disks, and the
