@@ -72,7 +72,10 @@ Step 4: Lagrangian bound
     ``L(lam)`` is a valid bound, and the result is the least of them plus the tail, so
     stopping early (``max_iterations``) only loosens it. It is capped by the *simple* bound
     ``sum_j R_j(E_j) (pm_j + D_j(0))``, ``E_j`` the earliest entry of any vehicle into the disk
-    of j after ``a_j``.
+    of j after ``a_j``. The result is raised by ``1e-9`` relative against floating-point
+    rounding: the simple bound is reached exactly by a pair that flies straight in, and the
+    simulator computes that capture time by another route. Each pricing adds, per vehicle, its
+    best path from each of its ``columns_per_vehicle`` best first visits.
 
 Step 5: two vehicles (a pair's single path)
     When exactly two vehicles are ever in the mission, every capture with the helper within
@@ -96,6 +99,7 @@ Not covered (status ``unsupported``, no number): moving targets. Randomised capt
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -507,7 +511,7 @@ def certified(scenario: Scenario, options: CertifiedOptions | None = None,
     """
     from scipy.optimize import linprog
 
-    from bounds.kernels.certified_dp import best_path, price
+    from bounds.kernels.certified_dp import best_paths, price
 
     opts = options or CertifiedOptions()
     started = time.perf_counter()
@@ -546,13 +550,13 @@ def certified(scenario: Scenario, options: CertifiedOptions | None = None,
         trial = (opts.smoothing * center + (1.0 - opts.smoothing) * duals
                  if math.isfinite(best_l) else duals)
         lam = trial
-        value, new = _price_all(rel, lam, price, best_path)
+        value, new = _price_all(rel, lam, price, best_paths, opts.columns_per_vehicle)
         evaluations += len(rel.classes)
         lag = math.fsum([float(cap @ lam), *value.values()])
         if lag < best_l:
             best_l, center = lag, trial.copy()
         added = 0
-        for i, (val, row, credit_sum) in new.items():
+        for i, val, row, credit_sum in new:
             key = (i, row.tobytes())
             if key in seen or val <= 0:
                 continue
@@ -573,7 +577,10 @@ def certified(scenario: Scenario, options: CertifiedOptions | None = None,
         if added == 0:
             # A mispriced smoothed point: price at the master's multipliers next.
             center = duals.copy()
-    bound = min(best_l + rel.tail, rel.simple)
+    # Exact in real arithmetic; floating point (the DP's sums, and the simulator computing the
+    # same capture time by another route) can land either side: the simple bound is reached
+    # exactly by a pair flying straight in, and was seen 3e-15 below the simulated reward.
+    bound = min(best_l + rel.tail, rel.simple) * (1.0 + 1e-9)
     info.update(iterations=iterations, lagrangian=best_l, master=master, columns=len(cols_value),
                 lagrangian_history=[round(h, 6) for h in history])
     status = "ok" if best_l - master <= opts.gap_tolerance * best_l else (
@@ -583,22 +590,28 @@ def certified(scenario: Scenario, options: CertifiedOptions | None = None,
                        evaluations, info=info)
 
 
-def _price_all(rel: Relaxation, lam: np.ndarray, price: Any, best_path: Any
-               ) -> tuple[dict[int, float], dict[int, tuple[float, np.ndarray, float]]]:
-    """Every vehicle's best relaxed path at ``lam`` (per row): its value and its column."""
+def _price_all(rel: Relaxation, lam: np.ndarray, price: Any, best_paths: Any, count: int
+               ) -> tuple[dict[int, float], list[tuple[int, float, np.ndarray, float]]]:
+    """Every vehicle's best relaxed path value at ``lam`` (per row), and the columns found.
+
+    A column is ``(vehicle, reduced value, visits per row, credit)``: each vehicle's best
+    paths from its ``count`` best first visits (more columns per pricing: fewer master rounds).
+    """
     values: dict[int, float] = {}
-    new: dict[int, tuple[float, np.ndarray, float]] = {}
+    new: list[tuple[int, float, np.ndarray, float]] = []
     for offsets, order, last, members, starts in rel.classes:
         sv, ss, hn, hm, hs = price(rel.credit, rel.node_target, lam[rel.node_row], offsets,
                                    order, last, *rel.memory)
         for r, i in enumerate(members):
-            val, path = best_path(sv, ss, hn, hm, hs, starts[r])
+            val, visits, cut = best_paths(sv, ss, hn, hm, hs, starts[r], count)
             values[int(i)] = float(val)
-            if path.shape[0]:
+            for a, b in itertools.pairwise(cut):
+                path = visits[a:b]
                 row = np.bincount(rel.node_row[path[:, 1]],
                                   minlength=rel.row_cap.size).astype(float)
                 credit_sum = math.fsum(float(rel.credit[s, q]) for s, q in path)
-                new[int(i)] = (float(val), row, credit_sum)
+                new.append((int(i), credit_sum - float(lam[rel.node_row[path[:, 1]]].sum()),
+                            row, credit_sum))
     return values, new
 
 

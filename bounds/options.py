@@ -225,6 +225,9 @@ class CertifiedOptions:
     ng_size : int
         Neighbours per target in the ng-route memory (0 to 6): more forbids more revisits, at
         ``2^ng_size`` labels per node.
+    columns_per_vehicle : int
+        Columns each pricing adds per vehicle: its best path from each of its best first
+        visits. More columns per round means fewer rounds of the column generation.
     """
 
     slots: int = 600
@@ -234,6 +237,7 @@ class CertifiedOptions:
     gap_tolerance: float = 2e-3
     smoothing: float = 0.5
     ng_size: int = 3
+    columns_per_vehicle: int = 5
 
     def __post_init__(self) -> None:
         owner = "bound certified"
@@ -242,6 +246,7 @@ class CertifiedOptions:
             raise OptionError(f"{owner}: ng_size must be at most 6, got {self.ng_size!r}")
         positive_count(self.slots, "slots", owner, low=10)
         positive_count(self.max_iterations, "max_iterations", owner)
+        positive_count(self.columns_per_vehicle, "columns_per_vehicle", owner)
         levels = self.helper_levels
         if isinstance(levels, str):
             try:

@@ -93,7 +93,8 @@ def test_every_iterate_is_a_bound() -> None:
     full = certified(sc)
     one = certified(sc, CertifiedOptions(max_iterations=1))
     assert one.bound >= full.bound - 1e-9
-    assert all(h >= full.info["lagrangian"] - 1e-9 for h in full.info["lagrangian_history"])
+    # The history is rounded to 6 decimals for the report.
+    assert all(h >= full.info["lagrangian"] - 1e-6 for h in full.info["lagrangian_history"])
     assert math.isfinite(one.bound)
 
 
@@ -124,11 +125,12 @@ def test_a_pair_bound_is_close_on_table_one() -> None:
 
 def test_one_vehicle_alive_bounds_the_lone_capture_exactly() -> None:
     """The second vehicle fails at t = 0: no team ever forms, so the capture is the lead alone
-    at single p_min 0.2, R(9.5) = 50 (1 - 0.5 * 9.5 / 50) = 45.25: the bound is 0.2 of it."""
+    at single p_min 0.2, R(9.5) = 50 (1 - 0.5 * 9.5 / 50) = 45.25: the bound is 0.2 of it (raised
+    by its 1e-9 relative margin against rounding)."""
     doc = one_target(10.0, 1.0, deadline=50.0)
     doc["vehicles"][1]["fails_at"] = 0.0
     doc["capture"]["p_min"] = 0.2
     sc = parse(doc)
     want = 0.2 * 50.0 * (1 - 0.5 * 9.5 / 50.0)
-    assert certified(sc).bound == pytest.approx(want, rel=1e-12)
+    assert want <= certified(sc).bound <= want * (1 + 2e-9)
     assert crh_opt.simulate(sc, None, None, "paper", 0).total_reward == pytest.approx(want)

@@ -72,8 +72,16 @@ def price(credit: np.ndarray, node_target: np.ndarray, penalty: np.ndarray, offs
     hm = np.zeros((k, nn, nmask), dtype=np.int64)
     hs = np.full((k, nn, nmask), -1, dtype=np.int64)
     here = np.full((nn, nmask), NEG)
-    pos = np.full(g, -1, dtype=np.int64)
     last = min(end_slot, k)
+    # Most far moves read memory 0: a compact copy of those values keeps the reads, scattered
+    # over up to K slots, within cache (the DP is bound by memory latency, not arithmetic).
+    sv0 = np.full((k + 1, nn), NEG)
+    nt = far_mask.shape[0]
+    near_to = np.zeros((nt, nt), dtype=np.bool_)
+    for j in range(nt):
+        for q in range(g):
+            if ng[j, q] >= 0:
+                near_to[j, ng[j, q]] = True
     for t in range(last - 1, -1, -1):
         for n in range(nn - 1, -1, -1):
             for mu in range(nmask):
@@ -82,8 +90,6 @@ def price(credit: np.ndarray, node_target: np.ndarray, penalty: np.ndarray, offs
             if c == NEG:
                 continue
             j = node_target[n]
-            for q in range(g):
-                pos[q] = -1
             # Far moves: the memory at the next node does not depend on this one's.
             fv, fn, fm, fs = 0.0, -1, 0, -1
             row = order[n]
@@ -93,20 +99,15 @@ def price(credit: np.ndarray, node_target: np.ndarray, penalty: np.ndarray, offs
                 if t + o >= last:
                     break  # sorted by offset: every later node is out of reach too
                 jm = node_target[m]
-                if jm == j:
-                    continue
-                near = False
-                for q in range(g):
-                    if ng[j, q] == jm:
-                        near = True
-                if near:
+                if jm == j or near_to[j, jm]:
                     continue
                 mk = far_mask[j, jm]
                 if o == 0 and jm > j and here[m, mk] > fv:
                     fv, fn, fm, fs = here[m, mk], m, mk, t
                 tt = t + o if o > 0 else t + 1
-                if sv[tt, m, mk] > fv:
-                    fv, fn, fm, fs = sv[tt, m, mk], m, mk, ss[tt, m, mk]
+                v = sv0[tt, m] if mk == 0 else sv[tt, m, mk]
+                if v > fv:
+                    fv, fn, fm, fs = v, m, mk, ss[tt, m, mk]
             for mu in range(nmask):
                 bv, bn, bm, bs = fv, fn, fm, fs
                 for q in range(g):
@@ -136,13 +137,14 @@ def price(credit: np.ndarray, node_target: np.ndarray, penalty: np.ndarray, offs
                     sv[t, n, mu], ss[t, n, mu] = here[n, mu], t
                 else:
                     sv[t, n, mu], ss[t, n, mu] = sv[t + 1, n, mu], ss[t + 1, n, mu]
+            sv0[t, n] = sv[t, n, 0]
     return sv, ss, hn, hm, hs
 
 
 @nb.njit(cache=True)
-def best_path(sv: np.ndarray, ss: np.ndarray, hn: np.ndarray, hm: np.ndarray, hs: np.ndarray,
-              start: np.ndarray) -> tuple[float, np.ndarray]:
-    """One vehicle's best relaxed path, from its earliest slot at each node.
+def best_paths(sv: np.ndarray, ss: np.ndarray, hn: np.ndarray, hm: np.ndarray, hs: np.ndarray,
+               start: np.ndarray, count: int) -> tuple[float, np.ndarray, np.ndarray]:
+    """One vehicle's best relaxed paths, from its earliest slot at each node.
 
     Parameters
     ----------
@@ -150,29 +152,38 @@ def best_path(sv: np.ndarray, ss: np.ndarray, hn: np.ndarray, hm: np.ndarray, hs
         The output of `price` for the vehicle's class.
     start : numpy.ndarray
         The vehicle's earliest slot at each node, int64 (Nn,) (``>= K``: unreachable).
+    count : int
+        Most paths to return: the best path of each of the ``count`` best first visits.
 
     Returns
     -------
     tuple
-        The path's value (``max(0, ...)``: the empty path is worth 0) and its visits as an
-        int64 array (V, 2) of ``(slot, node)``.
+        The best path's value (``max(0, ...)``: the empty path is worth 0); the paths' visits
+        as one int64 array (V, 2) of ``(slot, node)``; and where each path begins in it, int64
+        (P + 1,), best path first (P = 0 when no path is worth more than the empty one).
     """
     k = sv.shape[0] - 1
     nn = sv.shape[1]
-    value, n0 = 0.0, -1
+    first = np.full(nn, NEG)
     for n in range(nn):
         s = start[n]
-        if s < k and sv[s, n, 0] > value:
-            value, n0 = sv[s, n, 0], n
-    if n0 < 0:
-        return 0.0, np.zeros((0, 2), dtype=np.int64)
+        if s < k:
+            first[n] = sv[s, n, 0]
+    rank = np.argsort(-first)
+    value = max(0.0, first[rank[0]]) if nn else 0.0
     out = []
-    n, mu, t = n0, 0, ss[start[n0], n0, 0]
-    while n >= 0:
-        out.append((t, n))
-        n, mu, t = hn[t, n, mu], hm[t, n, mu], hs[t, n, mu]
+    bounds = [0]
+    for r in range(min(count, nn)):
+        n0 = rank[r]
+        if not first[n0] > 0.0:
+            break
+        n, mu, t = n0, 0, ss[start[n0], n0, 0]
+        while n >= 0:
+            out.append((t, n))
+            n, mu, t = hn[t, n, mu], hm[t, n, mu], hs[t, n, mu]
+        bounds.append(len(out))
     path = np.empty((len(out), 2), dtype=np.int64)
     for i in range(len(out)):
         path[i, 0] = out[i][0]
         path[i, 1] = out[i][1]
-    return value, path
+    return value, path, np.array(bounds, dtype=np.int64)
