@@ -1,7 +1,9 @@
 """The sandwich at team scale: best feasible reward, CRH, and the certified bound, per mission.
 
-Command: ``python -m benchmarks.bench_sandwich [--missions K]``. Writes ``reports/sandwich.md``
-and ``reports/sandwich.json``.
+Command: ``python -m benchmarks.bench_sandwich [--missions K] [--reuse-feasible]``. Writes
+``reports/sandwich.md`` and ``reports/sandwich.json``. ``--reuse-feasible`` takes the team and
+routing rewards of the rows already in ``reports/sandwich.json`` (the simulations are
+deterministic) and recomputes only the certified bound, for a change to the bound alone.
 
 On the team families of the team-scale issue (`crh_opt.families`: ``m4n16``, ``m10n50``,
 ``m50n200``, area 20 sqrt(N/4), T = 400) each mission is simulated under the team formulation
@@ -26,15 +28,15 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
-FAMILIES_RUN = {"m4n16": 10, "m10n50": 5, "m50n200": 1}
+FAMILIES_RUN = {"m4n16": 10, "m10n50": 5, "m50n200": 3}
 FAST_ROUTING = {"m50n200": "routing:solution_limit=1,gls_solutions=0,neighbors=10"}
 TARGETS = {"m10n50": 1.3, "m50n200": 1.5}
-# Column generation iterations of the certified bound per family (every iterate is a valid
-# bound; at m50n200 one pricing pass is ~1e9 label updates).
-CERTIFIED_OPTIONS = {"m50n200": {"max_iterations": 25}}
+# Certified-bound options per family (none: the defaults run column generation to its gap
+# tolerance; at m50n200 that is about 100 pricing passes of 3 s each).
+CERTIFIED_OPTIONS: dict[str, dict[str, Any]] = {}
 
 
-def run(family: str, seed: int) -> dict[str, Any]:
+def run(family: str, seed: int, feasible: dict[str, float] | None = None) -> dict[str, Any]:
     """One mission's row.
 
     Parameters
@@ -43,6 +45,8 @@ def run(family: str, seed: int) -> dict[str, Any]:
         Registered family.
     seed : int
         Mission seed.
+    feasible : dict, optional
+        ``team`` and ``routing`` rewards of an earlier run of this mission (not simulated again).
 
     Returns
     -------
@@ -54,12 +58,15 @@ def run(family: str, seed: int) -> dict[str, Any]:
     from crh_opt.families import FAMILIES
 
     sc = FAMILIES[family].generate(seed)
-    team = simulate(sc, None, None, "team", seed)
-    routing = simulate(sc, seed=seed, policy=FAST_ROUTING.get(family, "routing"))
+    if feasible is None:
+        team = simulate(sc, None, None, "team", seed).total_reward
+        routing = simulate(sc, seed=seed, policy=FAST_ROUTING.get(family, "routing")).total_reward
+    else:
+        team, routing = feasible["team"], feasible["routing"]
     cert = compute_bound(sc, "certified", CERTIFIED_OPTIONS.get(family))
-    best = max(team.total_reward, routing.total_reward)
-    return {"family": family, "seed": seed, "team": team.total_reward,
-            "routing": routing.total_reward, "best_feasible": best,
+    best = max(team, routing)
+    return {"family": family, "seed": seed, "team": team,
+            "routing": routing, "best_feasible": best,
             "certified": cert.bound, "simple": cert.info.get("simple"),
             "status": cert.status, "certified_s": cert.elapsed_s,
             "iterations": cert.info.get("iterations"),
@@ -72,12 +79,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--missions", type=int, default=None,
                     help="missions per family (default: 10, 5 and 1)")
     ap.add_argument("--out", default=str(ROOT / "reports" / "sandwich"))
+    ap.add_argument("--reuse-feasible", action="store_true",
+                    help="take the simulated rewards from the existing report's rows")
     args = ap.parse_args(argv)
+    old: dict[tuple[str, int], dict[str, float]] = {}
+    if args.reuse_feasible:
+        for r in json.loads(Path(args.out + ".json").read_text())["rows"]:
+            old[(r["family"], r["seed"])] = r
     started = time.perf_counter()
     rows = []
     for fam, k in FAMILIES_RUN.items():
         for seed in range(args.missions or k):
-            rows.append(run(fam, seed))
+            rows.append(run(fam, seed, old.get((fam, seed))))
             r = rows[-1]
             print(f"{fam} {seed}: best feasible {r['best_feasible']:.1f}, certified "
                   f"{r['certified']:.1f} ({r['ratio']:.3f}, {r['certified_s']:.0f} s)",
