@@ -9,6 +9,9 @@ For every family without moving targets (`crh_opt.families.FAMILIES`; the bound 
 targets) and mission seed, the certified bound is computed once (`bounds.certified`) and the
 mission is simulated under a rotation of controllers: every registered formulation with its
 default solver, the other P_k solvers on the paper's formulation, and both baseline policies.
+The missions are shared out by ``SHARE`` (a team-scale mission costs about 20 small ones): at
+the default 5,200 every family has at least a dozen scenarios and the small ones most of the
+count.
 A violation is a mission whose expected reward exceeds the bound by more than 1e-9 relative.
 The report gives the number of missions, violations (must be 0), and per family the median
 and maximum of reward / bound and of bound / best reward seen (how useful the bound is).
@@ -39,12 +42,19 @@ CONTROLLERS: list[tuple[str, str | None, str | None]] = [
 FAMILY_NAMES = ["m2n1", "m2n4", "m2n8", "m2n6-emerging", "m3n6-failures",
                 "m3n6-emerging-failures", "m4n16", "m4n16-emerging-failures", "m6n16-b3",
                 "m4n16-vanishing", "m4n16-joining"]
+# Each family's share of the missions. A mission at M = 4, N = 16 costs about 20 times one at
+# M <= 3, N <= 8, so the team families get fewer (still a dozen scenarios each) and the small
+# ones the bulk of the count.
+SHARE = {"m2n1": 13, "m2n4": 17, "m2n8": 15, "m2n6-emerging": 15, "m3n6-failures": 13,
+         "m3n6-emerging-failures": 13, "m4n16": 2.3, "m4n16-emerging-failures": 2.3,
+         "m6n16-b3": 1.0, "m4n16-vanishing": 2.3, "m4n16-joining": 2.3}
 # The expensive controllers run on the two smallest families only.
 SLOW = {("crh", "paper", "ipopt"), ("crh", "paper", "scipy-de"), ("assignment", None, None)}
 SMALL = ("m2n1", "m2n4")
 # Teams of 3: the compiled J of the pair formulations does not model b > 2 and they fall back
 # to the (slow) one objective; the team formulation and routing model it.
-ONLY = {"m6n16-b3": [("crh", "team", None), ("routing", None, None)]}
+ONLY: dict[str, list[tuple[str, str | None, str | None]]] = {
+    "m6n16-b3": [("crh", "team", None), ("routing", None, None)]}
 
 
 def run_mission(family: str, seed: int, controllers: list[tuple[str, str | None, str | None]]
@@ -93,11 +103,11 @@ def plan(missions: int) -> list[tuple[str, int, list[tuple[str, str | None, str 
     list of tuple
         ``(family, seed, controllers)`` tasks.
     """
-    per_family = missions // len(FAMILY_NAMES)
+    total = sum(SHARE.values())
     lists = []
     for f in FAMILY_NAMES:
         ctrl = ONLY.get(f) or [c for c in CONTROLLERS if f in SMALL or c not in SLOW]
-        seeds = max(1, per_family // len(ctrl))
+        seeds = max(1, round(missions * SHARE[f] / total / len(ctrl)))
         lists.append([(f, s, ctrl) for s in range(seeds)])
     # Round robin over the families, so that a run stopped early covers all of them.
     tasks = []
@@ -149,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def summarise(rows: list[dict[str, Any]], wall: float) -> dict[str, Any]:
     """Violations and usefulness per family."""
-    violations, fams = [], {}
+    violations: list[dict[str, Any]] = []
+    fams: dict[str, dict[str, list[float]]] = {}
     simulated = 0
     for r in rows:
         if r["bound"] is None:
