@@ -1,8 +1,8 @@
 """The sandwich at team scale: best feasible reward, CRH, and the certified bound, per mission.
 
-Command: ``python -m benchmarks.bench_sandwich [--missions K] [--reuse-feasible]``. Writes
-``reports/sandwich.md`` and ``reports/sandwich.json``. ``--reuse-feasible`` takes the team and
-routing rewards of the rows already in ``reports/sandwich.json`` (the simulations are
+Command: ``python -m benchmarks.bench_sandwich [--missions K] [--reuse-feasible] [--workers W]``.
+Writes ``reports/sandwich.md`` and ``reports/sandwich.json``. ``--reuse-feasible`` takes the
+team and routing rewards of the rows already in ``reports/sandwich.json`` (the simulations are
 deterministic) and recomputes only the certified bound, for a change to the bound alone.
 
 On the team families of the team-scale issue (`crh_opt.families`: ``m4n16``, ``m10n50``,
@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
-FAMILIES_RUN = {"m4n16": 10, "m10n50": 5, "m50n200": 3}
+FAMILIES_RUN = {"m4n16": 10, "m10n50": 5, "m50n200": 5}
 FAST_ROUTING = {"m50n200": "routing:solution_limit=1,gls_solutions=0,neighbors=10"}
 TARGETS = {"m10n50": 1.3, "m50n200": 1.5}
 # Certified-bound options per family (none: the defaults run column generation to its gap
@@ -81,20 +81,33 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(ROOT / "reports" / "sandwich"))
     ap.add_argument("--reuse-feasible", action="store_true",
                     help="take the simulated rewards from the existing report's rows")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="missions run in parallel (dask.distributed), one core each")
     args = ap.parse_args(argv)
     old: dict[tuple[str, int], dict[str, float]] = {}
     if args.reuse_feasible:
         for r in json.loads(Path(args.out + ".json").read_text())["rows"]:
             old[(r["family"], r["seed"])] = r
     started = time.perf_counter()
-    rows = []
-    for fam, k in FAMILIES_RUN.items():
-        for seed in range(args.missions or k):
-            rows.append(run(fam, seed, old.get((fam, seed))))
-            r = rows[-1]
-            print(f"{fam} {seed}: best feasible {r['best_feasible']:.1f}, certified "
-                  f"{r['certified']:.1f} ({r['ratio']:.3f}, {r['certified_s']:.0f} s)",
-                  flush=True)
+    tasks = [(fam, seed, old.get((fam, seed))) for fam, k in FAMILIES_RUN.items()
+             for seed in range(args.missions or k)]
+    if args.workers > 1:
+        from dask.distributed import Client, LocalCluster
+
+        with LocalCluster(n_workers=args.workers, threads_per_worker=1,
+                          processes=True) as cluster, Client(cluster) as client:
+            # Longest first (missions to simulate, then the largest families), so that the
+            # workers finish together; the rows keep the table's order.
+            fams = list(FAMILIES_RUN)
+            order = sorted(range(len(tasks)), key=lambda i: (tasks[i][2] is not None,
+                                                             -fams.index(tasks[i][0])))
+            futures = {i: client.submit(run, *tasks[i], pure=False) for i in order}
+            rows = [futures[i].result() for i in range(len(tasks))]
+    else:
+        rows = [run(*t) for t in tasks]
+    for r in rows:
+        print(f"{r['family']} {r['seed']}: best feasible {r['best_feasible']:.1f}, certified "
+              f"{r['certified']:.1f} ({r['ratio']:.3f}, {r['certified_s']:.0f} s)")
     doc = summarise(rows, time.perf_counter() - started,
                     "python -m benchmarks.bench_sandwich " + " ".join(sys.argv[1:]))
     Path(args.out + ".json").write_text(json.dumps(doc, indent=1) + "\n")
