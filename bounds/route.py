@@ -28,24 +28,45 @@ contains the helper's position ``z_n`` at ``tau_n`` (the lead is exactly on ``y_
   ``rho_k``;
 - any other visit worth ``p_max``: ``z_n`` is in the disk of radius ``rho_k`` around ``y_k``.
 
-For M = 3 the label also says whether the vehicle outside the pair has never moved (every visit
-so far used the same two vehicles), in which case it is exactly at its start. Each recorded set
-``Z`` gives a lower bound ``dist(y_l, Z)`` on the distance from that vehicle to any ``y_l``
-(point to segment / sector / disk, `bounds.kernels.route_dp.region_distances`).
+Each recorded set ``Z`` gives a lower bound ``dist(y_l, Z)`` on the distance from that vehicle
+to any ``y_l`` (point to segment / sector / disk, `bounds.kernels.route_dp.region_distances`).
+
+Idle vehicles (M >= 3) in the label
+-----------------------------------
+The vehicles outside the pair of visit n *hold* their position (step model). The label also
+records ``i_n``, one fact true of every one of them:
+
+- *at its start*: none of them has moved yet;
+- *within ``rho_j`` of ``y_j``* (``i = j``): each led the last visit it took part in, to
+  ``y_j`` (so it is on ``y_j``), or helped it with a helper region above (segment, sector,
+  disk, first visit worth ``p_max``: it ended within ``d* <= rho_j``);
+- (M >= 4) *at its start or within ``rho_j`` of ``y_j``*: the union of the two;
+- otherwise (one helped a visit worth ``p_min``, or two are near different targets): unknown.
+
+The update is forced by the vehicles visit n + 1 leaves out: the lead of visit n (near
+``y_{k_n}``), its helper (near ``y_{k_n}`` if its region is one of those above, else unknown),
+and the idle vehicles of visit n (``i_n``); their facts are merged into the weakest one that
+holds for all (`bounds.kernels.route_dp._merge`). An idle vehicle's flight to ``y_l`` is then
+at least ``max(L_jl - rho_j, 0) / V`` (the start distance when it is at its start, which is
+exact; the smaller of the two for the union), as lead or, less ``d*``, as helper. Since a
+sequence visits each target once, ``y_l`` is never the target ``j`` of ``i`` (one of them took
+part in a visit to it). This multiplies the labels by ``N + 2`` (M = 3) or ``2N + 2``
+(M >= 4). On the benchmark family it takes route / exact at M = 3, N = 8 from 1.060 to 1.027
+(median of 8; 1.022 at 400 slots) and at M = 4, N = 6 from 1.096 to 1.056 (median of 4).
 
 Transitions (visit n -> visit n + 1 to l by pair (c, h)) only use facts every sequence obeys:
 vehicles move at most at full speed, the lead's flight is ``|pos_c - y_l| / V_c``, and the
 helper must end within ``d*`` of ``y_l`` for ``p_max``. With ``t = tau_n >= G_s``:
 
 - lead time: ``tau_{n+1} >= t + |y_k - y_l| / V_c`` if c led visit n (exact flight), ``>= t +
-  dist(y_l, Z) / V_c`` if c was its helper, ``>= t + |x_c - y_l| / V_c`` if c never moved
-  (M = 3, exact), else ``>= t``; always ``>= A_cl`` and ``>= T_{n+1}``;
+  dist(y_l, Z) / V_c`` if c was its helper or (M = 3) the idle vehicle (exact when it never
+  moved), else ``>= t``; always ``>= A_cl`` and ``>= T_{n+1}``;
 - for ``p_max`` also: ``tau_{n+1} >= t + (D - d*_l) / V_h`` with D the same kind of lower bound
   on the helper's distance to ``y_l``, and ``>= B_{q l}``; when the lead's flight is exact and this
   helper time exceeds it, ``p_max`` is impossible (the lead cannot wait) and the transition is
   dropped;
-- a label never returns to the target it came from (``l != k_{n-1}`` when ``e`` names it): a
-  sequence visits each target once.
+- a label never returns to the target it came from (``l != k_{n-1}`` when ``e`` names it, nor
+  the idle vehicle's target when ``i`` names one): a sequence visits each target once.
 
 Each bound is a lower bound on ``tau_{n+1}`` given a lower bound ``G_s`` on ``tau_n`` (all are
 non-decreasing in t), so mapping it to the largest slot start below it (after subtracting a
@@ -80,13 +101,15 @@ DP's floating-point sums.
 Combination, and what the DP does not cover
 -------------------------------------------
 The result is ``min(route, assignment)`` (both valid). The DP runs for the pair model with
-``M <= max_vehicles`` (3 by default: with M >= 4 consecutive pairs can be disjoint and the
-labels know nothing of the other vehicles, so the DP is slow and no tighter); with more vehicles,
+``M <= max_vehicles`` (3 by default: at M = 4 the labels are 2 (2N + 2) / (N + 2) times as many
+and the grid coarsens with them, so at N = 8 it runs 12-27 s for 1.14 of the optimum, against
+the assignment bound's 1.16 at once; ``max_vehicles = 5`` opts in); with more vehicles,
 or targets needing teams of b > 2, the bound is the assignment bound (`bounds.assignment`) and the
 status says so. Moving targets are refused (``unsupported``). The DP's size is
-``S * N * M(M-1) * (2N + 4) [* 2 for M = 3] * slots`` labels; ``max_labels`` coarsens the grid,
-then caps S, so memory stays bounded; above ``max_targets`` (24) the DP is skipped as well: at
-N = 50 its coarse grid gave nothing below the assignment bound after 70 s.
+``S * N * M(M-1) * (2N + 4) [* (N + 2) for M = 3, * 2 for M > 3] * slots`` labels;
+``max_labels`` coarsens the grid, then caps S, so memory stays bounded; above ``max_targets``
+(24) the DP is skipped as well: at N = 50 its coarse grid gave nothing below the assignment
+bound after 70 s.
 """
 
 from __future__ import annotations
@@ -206,6 +229,27 @@ class _Problem:
     slots: int
 
 
+def label_kinds(n: int, m: int) -> int:
+    """Helper regions times idle-vehicle states per label: the DP's D dimension.
+
+    Parameters
+    ----------
+    n : int
+        Targets.
+    m : int
+        Vehicles.
+
+    Returns
+    -------
+    int
+        ``2N + 4`` for M = 2; times ``N + 2`` idle states for M = 3 and ``2N + 2`` for M >= 4
+        (`bounds.kernels.route_dp.price_idle`).
+    """
+    if m == 2:
+        return 2 * n + 4
+    return (2 * n + 4) * ((n + 2) if m == 3 else (2 * n + 2))
+
+
 def _build(model: StepModel, opts: RouteOptions, completion: float | None) -> _Problem:
     """Grid, gains and times of the DP (module docstring)."""
     from bounds.kernels.route_dp import region_distances
@@ -243,7 +287,7 @@ def _build(model: StepModel, opts: RouteOptions, completion: float | None) -> _P
     end = completion if completion is not None and math.isfinite(completion) else t_pos[-1]
     horizon = max(t0 + opts.horizon * (end - t0), float(t_pos[-1]),
                   float(model.earliest_arrival.max()))
-    dd = (2 * n + 4) * (2 if m >= 3 else 1)
+    dd = label_kinds(n, m)
     steps = min(n, opts.max_steps)
     per_slot = n * p * dd
     while True:
@@ -300,12 +344,12 @@ def _master(columns: list[np.ndarray], values: list[float], n: int
 def _column_generation(model: StepModel, prob: _Problem, opts: RouteOptions,
                        started: float) -> tuple[float, dict[str, Any]]:
     """Minimise the Lagrangian bound over the multipliers; return the least value seen."""
-    from bounds.kernels.route_dp import backtrack, best_ends, price
+    from bounds.kernels.route_dp import backtrack, best_ends, price, price_idle
 
     n = model.num_targets
     p = prob.pairs.shape[0]
-    shape = (prob.steps, n, p, (2 * n + 4) * (2 if model.num_vehicles >= 3 else 1),
-             prob.slots)
+    shape = (prob.steps, n, p, label_kinds(n, model.num_vehicles), prob.slots)
+    idle = model.num_vehicles >= 3
     val = np.empty(shape)
     pred = np.empty(shape, dtype=np.int32)
     lam = np.zeros(n)
@@ -319,10 +363,11 @@ def _column_generation(model: StepModel, prob: _Problem, opts: RouteOptions,
     deadline = math.inf if opts.time_limit is None else started + opts.time_limit
     for _it in range(opts.max_iterations):
         tail = np.maximum(prob.ceiling - lam[:, None], 0.0).sum(axis=0)
-        z, _layer, _idx = price(val, pred, lam, prob.gmax, prob.gmin, prob.first_g, prob.lead_t,
-                                prob.help_t, prob.first_ok, prob.pos_t, prob.dist, prob.rd,
-                                prob.fd, prob.start_d, prob.speeds, prob.pairs, prob.dstar,
-                                prob.g0, prob.dt, tail)
+        args = (val, pred, lam, prob.gmax, prob.gmin, prob.first_g, prob.lead_t,
+                prob.help_t, prob.first_ok, prob.pos_t, prob.dist, prob.rd,
+                prob.fd, prob.start_d, prob.speeds, prob.pairs, prob.dstar,
+                prob.g0, prob.dt, tail)
+        z, _layer, _idx = price_idle(*args) if idle else price(*args)
         bound = math.fsum(lam) + max(z, 0.0)
         history.append(bound)
         best = min(best, bound)

@@ -7,6 +7,7 @@ Every instance is bounded by the route method and by the exhaustive search of
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,7 +18,9 @@ from bounds.exhaustive import exhaustive
 from bounds.model import step_model
 from bounds.route import RouteOptions, route
 from crh_opt.errors import OptionError
-from crh_opt.scenario import parse
+from crh_opt.scenario import load_scenario, parse
+
+DATA = Path(__file__).parent / "data"
 
 # Small grids and few rounds keep 300+ instances quick; any options give a valid bound.
 FAST = RouteOptions(slots=48, max_iterations=6)
@@ -105,22 +108,49 @@ def test_never_below_exact_optimum(chunk: int) -> None:
     assert checked == 80
 
 
-def test_known_answer_single_target() -> None:
-    """One target, the lead 3 away, the helper already on it: the route bound is the exact
-    value R(3) = 50 (1 - 0.5 * 3 / 30) = 47.5, up to the grid's rounding (below 1e-6)."""
-    doc = {
-        "format": "crh-scenario/1", "name": "one", "mission_time": 100.0,
-        "vehicles": [{"id": "a", "position": [0.0, 0.0], "speed": 1.0},
-                     {"id": "b", "position": [3.0, 0.0], "speed": 1.0}],
-        "targets": [{"id": "t", "position": [3.0, 0.0], "reward": 50.0, "deadline": 30.0,
-                     "alpha": 0.5, "beta": 0.1, "size": 0.1}],
-        "capture": {"d_star": 2.0, "p_max": 1.0, "p_min": 0.0, "decay": 2.0},
-    }
-    model = step_model(parse(doc))
-    res = route(model)
-    assert res.ok
-    assert res.info["route_bound"] == pytest.approx(47.5, rel=1e-6)
-    assert res.bound == pytest.approx(exhaustive(model).bound, rel=1e-6)
+
+@pytest.mark.parametrize("chunk", range(3))
+def test_idle_vehicles_never_below_exact_optimum(chunk: int) -> None:
+    """M >= 3, where the labels track the vehicles outside the pair: on 150 random instances
+    (M = 3 with N = 5 to 8, where pairs rotate through several visits, so a wrong idle-vehicle
+    rule shows; M = 4 and 5 with N = 3 to 5, where idle facts are merged) the route bound, and
+    every round of it, is at least the exact optimum."""
+    rng = np.random.default_rng(2000 + chunk)
+    opts = RouteOptions(slots=48, max_iterations=6, max_vehicles=5)
+    for k in range(50):
+        m = 3 if chunk < 2 else 4 + k % 2
+        n = int(rng.integers(5, 9) if m == 3 else rng.integers(3, 6))
+        model = random_model(rng, n, m)
+        shared: dict[str, Any] = {}
+        exact = exhaustive(model, None, shared)
+        assert exact.ok and exact.bound is not None, exact.status
+        res = route(model, opts, shared)
+        assert res.ok, res.status
+        raw = res.info["route_bound"]
+        assert raw is not None
+        assert raw >= exact.bound * (1 - 1e-12) - 1e-12, (chunk, k, m, raw, exact.bound)
+        for value in res.info["history"]:
+            assert value * (1 + 1e-9) + 1e-9 >= exact.bound, (chunk, k, value, exact.bound)
+
+
+@pytest.mark.parametrize(("name", "optimum"), [("route_idle_helper", 36.51512),
+                                               ("route_idle_start", 39.01851)])
+def test_idle_vehicles_known_answers(name: str, optimum: float) -> None:
+    """Two missions found by running deliberately wrong idle-vehicle rules against the exact
+    search (the default grid is within 1 % of the optimum on both, so a wrong rule shows):
+
+    - ``route_idle_helper`` (3 vehicles, d* = 7.5): in its optimum a helper stops 4.8 short of
+      its target, sits out the next visit and then leads from there; a kernel that puts it on
+      the target instead of within d* of it returns 36.28;
+    - ``route_idle_start`` (4 vehicles): two vehicles sit out the first two visits, then one of
+      them leads the third from its start; a kernel that forgets they never moved returns 39.00.
+    """
+    model = step_model(load_scenario(DATA / f"{name}.json"))
+    exact = exhaustive(model, None, {})
+    res = route(model, RouteOptions(max_vehicles=5), {})
+    assert exact.bound == pytest.approx(optimum, abs=1e-4)
+    assert res.info["route_bound"] >= exact.bound * (1 - 1e-12)
+    assert res.info["route_bound"] <= exact.bound * 1.01
 
 
 def test_known_answer_two_targets_on_a_line() -> None:

@@ -2,8 +2,7 @@
 
 The derivation of every number computed here is in the `bounds.route` docstring; this module only
 implements it. Layout of the label array ``val`` (and of ``pred``), shape ``(S, N, P, D, K)``
-with ``D = 2N + 4`` (twice that for M >= 3, the upper half for labels whose idle vehicles never
-moved):
+with ``D = 2N + 4`` for two vehicles (`price`):
 
 - ``n``: the label is a walk of ``n + 1`` visits (the first ``n + 1`` visits of a sequence);
 - ``k``: its last target; ``q``: the ordered (lead, helper) pair of that visit (``pairs[q]``);
@@ -18,6 +17,11 @@ moved):
 ``val`` holds the largest Lagrangian value (gains minus multipliers) of a walk reaching the
 label, ``-inf`` when none does; ``pred`` the flat index of the predecessor label in layer
 ``n - 1`` (-1 for first visits).
+
+With M >= 3 vehicles `price_idle` replaces `price`: each helper region times a state of the
+vehicles outside the pair (within ``rho_j`` of ``y_j``, unknown, at their start, and for M >= 4
+"at its start or within ``rho_j`` of ``y_j``"): ``D = (2N + 4) (N + 2)`` for M = 3 and
+``(2N + 4) (2N + 2)`` for M >= 4.
 """
 
 from __future__ import annotations
@@ -145,7 +149,7 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
           start_d: np.ndarray, speeds: np.ndarray,
           pairs: np.ndarray, dstar: np.ndarray, g0: float, dt: float,
           tail: np.ndarray) -> tuple[float, int, int]:
-    """Fill the label array for multipliers ``lam``; return the best Lagrangian walk value.
+    """Fill the label array of two vehicles for ``lam``; return the best Lagrangian walk value.
 
     Parameters
     ----------
@@ -194,13 +198,10 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
         (best value over every label, max(0, .) not applied; its layer; its flat index).
     """
     ns, n, p, d, kk = val.shape
-    dbase = 2 * n + 4
-    idle = d == 2 * dbase     # M >= 3: labels also say whether the idle vehicles are unmoved
     unknown = 2 * n + 1
     disk = 2 * n
     first_max = 2 * n + 2
     first_min = 2 * n + 3
-    fresh0 = dbase if idle else 0
     val[:] = NEG
     pred[:] = -1
     per_layer = n * p * d * kk
@@ -212,21 +213,18 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
             s = _slot(t, g0, dt, kk)
             if first_ok[k, q] & 1:
                 v2 = first_g[0, k, q] - lam[k]
-                if v2 > val[0, k, q, first_max + fresh0, s]:
-                    val[0, k, q, first_max + fresh0, s] = v2
+                if v2 > val[0, k, q, first_max, s]:
+                    val[0, k, q, first_max, s] = v2
             if first_ok[k, q] & 2:
                 v = first_g[1, k, q] - lam[k]
-                if v > val[0, k, q, first_min + fresh0, s]:
-                    val[0, k, q, first_min + fresh0, s] = v
+                if v > val[0, k, q, first_min, s]:
+                    val[0, k, q, first_min, s] = v
     for layer in range(ns - 1):
         tnext = pos_t[layer + 1]
         for k in range(n):
             for q in range(p):
                 a = pairs[q, 0]
-                b = pairs[q, 1]
-                for ef in range(d):
-                    fresh = ef >= dbase
-                    e = ef - dbase if fresh else ef
+                for e in range(d):
                     known = e != unknown
                     near = known and e != first_min
                     if e < n:
@@ -237,11 +235,11 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
                         prev = -1
                     run = NEG
                     for s in range(kk):
-                        v = val[layer, k, q, ef, s]
+                        v = val[layer, k, q, e, s]
                         if v <= run:
                             continue
                         run = v
-                        here = ((k * p + q) * d + ef) * kk + s
+                        here = ((k * p + q) * d + e) * kk + s
                         t = g0 + s * dt
                         for l_ in range(n):
                             if l_ == k or l_ == prev:
@@ -255,42 +253,32 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
                             for q2 in range(p):
                                 c = pairs[q2, 0]
                                 h = pairs[q2, 1]
-                                same = (c == a or c == b) and (h == a or h == b)
-                                keep = dbase if fresh and same else 0
                                 tl_exact = math.inf
                                 if c == a:
                                     tl = t + lkl / speeds[c]
                                     tl_exact = tl
-                                elif c == b and known:
+                                elif known:
                                     tl = t + dreg / speeds[c]
-                                elif c != b and fresh:
-                                    # An idle vehicle that never moved: exactly at its start.
-                                    tl = t + start_d[c, l_] / speeds[c]
-                                    tl_exact = tl
                                 else:
                                     tl = t
                                 tl = max(tl, lead_t[c, l_], tnext)
                                 s1 = _slot(tl, g0, dt, kk)
                                 v1 = v + gmin[l_, q2, s1] - lam_l
-                                if v1 > val[layer + 1, l_, q2, unknown + keep, s1]:
-                                    val[layer + 1, l_, q2, unknown + keep, s1] = v1
-                                    pred[layer + 1, l_, q2, unknown + keep, s1] = here
+                                if v1 > val[layer + 1, l_, q2, unknown, s1]:
+                                    val[layer + 1, l_, q2, unknown, s1] = v1
+                                    pred[layer + 1, l_, q2, unknown, s1] = here
                                 if h == a:
                                     th = t + (lkl - dstar[l_, q2]) / speeds[h]
                                     e2 = k
-                                elif h == b and known:
+                                elif known:
                                     th = t + (dreg - dstar[l_, q2]) / speeds[h]
                                     e2 = n + k if near else disk
-                                elif h != b and fresh:
-                                    th = t + (start_d[h, l_] - dstar[l_, q2]) / speeds[h]
-                                    e2 = disk
                                 else:
                                     th = t
                                     e2 = disk
                                 if th > tl_exact + TIME_SLACK * (1.0 + abs(th)):
                                     # The lead's flight is exact: the helper cannot wait.
                                     continue
-                                e2 += keep
                                 th = max(th, tl, help_t[l_, q2])
                                 s2 = _slot(th, g0, dt, kk)
                                 v2 = v + gmax[l_, q2, s2] - lam_l
@@ -382,3 +370,195 @@ def backtrack(pred: np.ndarray, layer: int, idx: int) -> np.ndarray:
             flat = pred[n_].ravel()
             i = flat[i]
     return out
+
+
+
+
+@nb.njit(cache=True, inline="always")
+def _merge(x: int, y: int, n: int) -> int:
+    """One idle state true of two idle vehicles with states ``x`` and ``y`` (`price_idle`)."""
+    if x == y:
+        return x
+    unknown = n
+    fresh = n + 1
+    if x == unknown or y == unknown:
+        return unknown
+    tx = x if x < n else (x - n - 2 if x > fresh else -1)
+    ty = y if y < n else (y - n - 2 if y > fresh else -1)
+    if tx >= 0 and ty >= 0 and tx != ty:
+        return unknown
+    t = tx if tx >= 0 else ty
+    # Different states on one target: one is "at its start" or already mixed.
+    return n + 2 + t
+
+
+@nb.njit(cache=True)
+def price_idle(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
+               gmin: np.ndarray, first_g: np.ndarray, lead_t: np.ndarray, help_t: np.ndarray,
+               first_ok: np.ndarray,
+               pos_t: np.ndarray, dist: np.ndarray, rd: np.ndarray, fd: np.ndarray,
+               start_d: np.ndarray, speeds: np.ndarray,
+               pairs: np.ndarray, dstar: np.ndarray, g0: float, dt: float,
+               tail: np.ndarray) -> tuple[float, int, int]:
+    """`price` for M >= 3, with what is known of the idle vehicles in the label.
+
+    Same arguments and result as `price`; the label array is (S, N, P, (2N + 4) NI, K) with
+    ``ef = e NI + i`` (derivation in the `bounds.route` docstring, *Idle vehicles*). ``e`` is
+    the helper region, numbered as in `price`; ``i`` one fact true of every vehicle outside the
+    pair: ``j < N`` within ``rho_j`` of ``y_j``, ``N`` unknown, ``N + 1`` at its start, and for
+    M >= 4 (``NI = 2N + 2``; ``NI = N + 2`` for M = 3) ``N + 2 + j`` at its start or within
+    ``rho_j`` of ``y_j``.
+    """
+    ns, n, p, d, kk = val.shape
+    m = speeds.shape[0]
+    ni = n + 2 if m == 3 else 2 * n + 2
+    disk_e = 2 * n
+    unknown_e = 2 * n + 1
+    first_max = 2 * n + 2
+    first_min = 2 * n + 3
+    unknown_i = n
+    fresh_i = n + 1
+    rdisk = 2 * n   # the disk column of `region_distances`
+    val[:] = NEG
+    pred[:] = -1
+    per_layer = n * p * d * kk
+    for k in range(n):
+        for q in range(p):
+            c = pairs[q, 0]
+            t = max(lead_t[c, k], pos_t[0])
+            s = _slot(t, g0, dt, kk)
+            if first_ok[k, q] & 1:
+                v2 = first_g[0, k, q] - lam[k]
+                if v2 > val[0, k, q, first_max * ni + fresh_i, s]:
+                    val[0, k, q, first_max * ni + fresh_i, s] = v2
+            if first_ok[k, q] & 2:
+                v = first_g[1, k, q] - lam[k]
+                if v > val[0, k, q, first_min * ni + fresh_i, s]:
+                    val[0, k, q, first_min * ni + fresh_i, s] = v
+    for layer in range(ns - 1):
+        tnext = pos_t[layer + 1]
+        for k in range(n):
+            for q in range(p):
+                a = pairs[q, 0]
+                b = pairs[q, 1]
+                for ef in range(d):
+                    e = ef // ni
+                    i = ef - e * ni
+                    b_known = e != unknown_e
+                    # The helper b's state as an idle vehicle after the next visit.
+                    b_idle = k if (e < disk_e + 1 or e == first_max) else unknown_i
+                    # p_max of the next visit with b helping again: a sector if this visit
+                    # was worth p_max with b near y_k.
+                    near = b_known and e != first_min
+                    if e < n:
+                        prev = e
+                    elif e < disk_e:
+                        prev = e - n
+                    else:
+                        prev = -1
+                    if i < n:
+                        last_i = i
+                    elif i > fresh_i:
+                        last_i = i - n - 2
+                    else:
+                        last_i = -1
+                    run = NEG
+                    for s in range(kk):
+                        v = val[layer, k, q, ef, s]
+                        if v <= run:
+                            continue
+                        run = v
+                        here = ((k * p + q) * d + ef) * kk + s
+                        t = g0 + s * dt
+                        for l_ in range(n):
+                            # A sequence visits each target once: not the last target, nor the
+                            # ones the helper and the idle vehicles were last at.
+                            if l_ == k or l_ == prev or l_ == last_i:
+                                continue
+                            lkl = dist[k, l_]
+                            if e < first_max:
+                                dreg = rd[k, e, l_]
+                            else:
+                                dreg = fd[k, q, l_]
+                            ddisk = rd[last_i, rdisk, l_] if last_i >= 0 else 0.0
+                            lam_l = lam[l_]
+                            for q2 in range(p):
+                                c = pairs[q2, 0]
+                                h = pairs[q2, 1]
+                                # What is known of the vehicles left out of the next visit.
+                                i2 = -1
+                                for w in range(m):
+                                    if w == c or w == h:
+                                        continue
+                                    if w == a:
+                                        fw = k
+                                    elif w == b:
+                                        fw = b_idle
+                                    else:
+                                        fw = i
+                                    i2 = fw if i2 < 0 else _merge(i2, fw, n)
+                                tl_exact = math.inf
+                                if c == a:
+                                    tl = t + lkl / speeds[c]
+                                    tl_exact = tl
+                                elif c == b:
+                                    tl = t + (dreg / speeds[c] if b_known else 0.0)
+                                elif i == fresh_i:
+                                    tl = t + start_d[c, l_] / speeds[c]
+                                    tl_exact = tl
+                                elif i < n:
+                                    tl = t + ddisk / speeds[c]
+                                elif i > fresh_i:
+                                    tl = t + min(ddisk, start_d[c, l_]) / speeds[c]
+                                else:
+                                    tl = t
+                                tl = max(tl, lead_t[c, l_], tnext)
+                                s1 = _slot(tl, g0, dt, kk)
+                                v1 = v + gmin[l_, q2, s1] - lam_l
+                                f1 = unknown_e * ni + i2
+                                if v1 > val[layer + 1, l_, q2, f1, s1]:
+                                    val[layer + 1, l_, q2, f1, s1] = v1
+                                    pred[layer + 1, l_, q2, f1, s1] = here
+                                if h == a:
+                                    dh = lkl
+                                    e2 = k
+                                elif h == b:
+                                    dh = dreg if b_known else -1.0
+                                    e2 = n + k if near else disk_e
+                                else:
+                                    if i == fresh_i:
+                                        dh = start_d[h, l_]
+                                    elif i < n:
+                                        dh = ddisk
+                                    elif i > fresh_i:
+                                        dh = min(ddisk, start_d[h, l_])
+                                    else:
+                                        dh = -1.0
+                                    e2 = disk_e
+                                th = t + ((dh - dstar[l_, q2]) / speeds[h] if dh >= 0.0 else 0.0)
+                                if th > tl_exact + TIME_SLACK * (1.0 + abs(th)):
+                                    continue
+                                th = max(th, tl, help_t[l_, q2])
+                                s2 = _slot(th, g0, dt, kk)
+                                v2 = v + gmax[l_, q2, s2] - lam_l
+                                f2 = e2 * ni + i2
+                                if v2 > val[layer + 1, l_, q2, f2, s2]:
+                                    val[layer + 1, l_, q2, f2, s2] = v2
+                                    pred[layer + 1, l_, q2, f2, s2] = here
+    best = 0.0
+    best_layer = -1
+    best_idx = -1
+    for layer in range(ns):
+        flat = val[layer].ravel()
+        last = layer == ns - 1
+        for ii in range(per_layer):
+            v = flat[ii]
+            if v == NEG:
+                continue
+            if last:
+                v = v + tail[ii % kk]
+            if v > best:
+                best = v
+                best_layer = layer
+                best_idx = ii
+    return best, best_layer, best_idx
