@@ -142,6 +142,58 @@ def _slot(t: float, g0: float, dt: float, kk: int) -> int:
 
 
 @nb.njit(cache=True)
+def _first_visits(val: np.ndarray, lam: np.ndarray, first_g: np.ndarray, lead_t: np.ndarray,
+                  first_ok: np.ndarray, pos_t: np.ndarray, pairs: np.ndarray, g0: float,
+                  dt: float, kind_max: int, kind_min: int) -> None:
+    """Fill layer 0: every first visit, from the start positions at its exact time.
+
+    It goes to label kind ``kind_max`` (worth ``p_max``) or ``kind_min`` (worth ``p_min``).
+    """
+    _ns, n, p, _d, kk = val.shape
+    for k in range(n):
+        for q in range(p):
+            c = pairs[q, 0]
+            t = max(lead_t[c, k], pos_t[0])
+            s = _slot(t, g0, dt, kk)
+            if first_ok[k, q] & 1:
+                v2 = first_g[0, k, q] - lam[k]
+                if v2 > val[0, k, q, kind_max, s]:
+                    val[0, k, q, kind_max, s] = v2
+            if first_ok[k, q] & 2:
+                v = first_g[1, k, q] - lam[k]
+                if v > val[0, k, q, kind_min, s]:
+                    val[0, k, q, kind_min, s] = v
+
+
+@nb.njit(cache=True)
+def _best_label(val: np.ndarray, tail: np.ndarray) -> tuple[float, int, int]:
+    """Find the best label over every layer, the last layer's with the tail added.
+
+    Returns its value (at least 0), layer and flat index within the layer (-1, -1 when none
+    is positive).
+    """
+    ns, n, p, d, kk = val.shape
+    per_layer = n * p * d * kk
+    best = 0.0
+    best_layer = -1
+    best_idx = -1
+    for layer in range(ns):
+        flat = val[layer].ravel()
+        last = layer == ns - 1
+        for i in range(per_layer):
+            v = flat[i]
+            if v == NEG:
+                continue
+            if last:
+                v = v + tail[i % kk]
+            if v > best:
+                best = v
+                best_layer = layer
+                best_idx = i
+    return best, best_layer, best_idx
+
+
+@nb.njit(cache=True)
 def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
           gmin: np.ndarray, first_g: np.ndarray, lead_t: np.ndarray, help_t: np.ndarray,
           first_ok: np.ndarray,
@@ -204,21 +256,9 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
     first_min = 2 * n + 3
     val[:] = NEG
     pred[:] = -1
-    per_layer = n * p * d * kk
     # First visits, from the start positions (exact times).
-    for k in range(n):
-        for q in range(p):
-            c = pairs[q, 0]
-            t = max(lead_t[c, k], pos_t[0])
-            s = _slot(t, g0, dt, kk)
-            if first_ok[k, q] & 1:
-                v2 = first_g[0, k, q] - lam[k]
-                if v2 > val[0, k, q, first_max, s]:
-                    val[0, k, q, first_max, s] = v2
-            if first_ok[k, q] & 2:
-                v = first_g[1, k, q] - lam[k]
-                if v > val[0, k, q, first_min, s]:
-                    val[0, k, q, first_min, s] = v
+    _first_visits(val, lam, first_g, lead_t, first_ok, pos_t, pairs, g0, dt, first_max,
+                  first_min)
     for layer in range(ns - 1):
         tnext = pos_t[layer + 1]
         for k in range(n):
@@ -285,23 +325,7 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
                                 if v2 > val[layer + 1, l_, q2, e2, s2]:
                                     val[layer + 1, l_, q2, e2, s2] = v2
                                     pred[layer + 1, l_, q2, e2, s2] = here
-    best = 0.0
-    best_layer = -1
-    best_idx = -1
-    for layer in range(ns):
-        flat = val[layer].ravel()
-        last = layer == ns - 1
-        for i in range(per_layer):
-            v = flat[i]
-            if v == NEG:
-                continue
-            if last:
-                v = v + tail[i % kk]
-            if v > best:
-                best = v
-                best_layer = layer
-                best_idx = i
-    return best, best_layer, best_idx
+    return _best_label(val, tail)
 
 
 @nb.njit(cache=True)
@@ -421,20 +445,8 @@ def price_idle(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndar
     rdisk = 2 * n   # the disk column of `region_distances`
     val[:] = NEG
     pred[:] = -1
-    per_layer = n * p * d * kk
-    for k in range(n):
-        for q in range(p):
-            c = pairs[q, 0]
-            t = max(lead_t[c, k], pos_t[0])
-            s = _slot(t, g0, dt, kk)
-            if first_ok[k, q] & 1:
-                v2 = first_g[0, k, q] - lam[k]
-                if v2 > val[0, k, q, first_max * ni + fresh_i, s]:
-                    val[0, k, q, first_max * ni + fresh_i, s] = v2
-            if first_ok[k, q] & 2:
-                v = first_g[1, k, q] - lam[k]
-                if v > val[0, k, q, first_min * ni + fresh_i, s]:
-                    val[0, k, q, first_min * ni + fresh_i, s] = v
+    _first_visits(val, lam, first_g, lead_t, first_ok, pos_t, pairs, g0, dt,
+                  first_max * ni + fresh_i, first_min * ni + fresh_i)
     for layer in range(ns - 1):
         tnext = pos_t[layer + 1]
         for k in range(n):
@@ -545,20 +557,4 @@ def price_idle(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndar
                                 if v2 > val[layer + 1, l_, q2, f2, s2]:
                                     val[layer + 1, l_, q2, f2, s2] = v2
                                     pred[layer + 1, l_, q2, f2, s2] = here
-    best = 0.0
-    best_layer = -1
-    best_idx = -1
-    for layer in range(ns):
-        flat = val[layer].ravel()
-        last = layer == ns - 1
-        for ii in range(per_layer):
-            v = flat[ii]
-            if v == NEG:
-                continue
-            if last:
-                v = v + tail[ii % kk]
-            if v > best:
-                best = v
-                best_layer = layer
-                best_idx = ii
-    return best, best_layer, best_idx
+    return _best_label(val, tail)
