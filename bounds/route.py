@@ -102,8 +102,9 @@ Combination, and what the DP does not cover
 -------------------------------------------
 The result is ``min(route, assignment)`` (both valid). The DP runs for the pair model with
 ``M <= max_vehicles`` (3 by default: at M = 4 the labels are 2 (2N + 2) / (N + 2) times as many
-and the grid coarsens with them, so at N = 8 it runs 12-27 s for 1.14 of the optimum, against
-the assignment bound's 1.16 at once; ``max_vehicles = 5`` opts in); with more vehicles,
+and the grid coarsens with them, so at N = 8 it takes about 18 s for 1.09 of the optimum,
+against the assignment bound's 1.11 at once, `benchmarks.bench_bounds`; ``max_vehicles = 5``
+opts in); with more vehicles,
 or targets needing teams of b > 2, the bound is the assignment bound (`bounds.assignment`) and the
 status says so. Moving targets are refused (``unsupported``). The DP's size is
 ``S * N * M(M-1) * (2N + 4) [* (N + 2) for M = 3, * 2 for M > 3] * slots`` labels;
