@@ -59,8 +59,8 @@ vehicles move at most at full speed, the lead's flight is ``|pos_c - y_l| / V_c`
 helper must end within ``d*`` of ``y_l`` for ``p_max``. With ``t = tau_n >= G_s``:
 
 - lead time: ``tau_{n+1} >= t + |y_k - y_l| / V_c`` if c led visit n (exact flight), ``>= t +
-  dist(y_l, Z) / V_c`` if c was its helper or (M = 3) the idle vehicle (exact when it never
-  moved), else ``>= t``; always ``>= A_cl`` and ``>= T_{n+1}``;
+  dist(y_l, Z) / V_c`` if c was its helper or (M >= 3) is idle, by its idle fact (exact when
+  it never moved), else ``>= t``; always ``>= A_cl`` and ``>= T_{n+1}``;
 - for ``p_max`` also: ``tau_{n+1} >= t + (D - d*_l) / V_h`` with D the same kind of lower bound
   on the helper's distance to ``y_l``, and ``>= B_{q l}``; when the lead's flight is exact and this
   helper time exceeds it, ``p_max`` is impossible (the lead cannot wait) and the transition is
@@ -101,13 +101,13 @@ DP's floating-point sums.
 Combination, and what the DP does not cover
 -------------------------------------------
 The result is ``min(route, assignment)`` (both valid). The DP runs for the pair model with
-``M <= max_vehicles`` (3 by default: at M = 4 the labels are 2 (2N + 2) / (N + 2) times as many
-and the grid coarsens with them, so at N = 8 it takes about 18 s for 1.09 of the optimum,
+``M <= max_vehicles`` (3 by default: at M = 4 the labels are 2 (2N + 2) / (N + 2) times as many as
+at M = 3 and the grid coarsens with them, so at N = 8 it takes about 18 s for 1.09 of the optimum,
 against the assignment bound's 1.11 at once, `benchmarks.bench_bounds`; ``max_vehicles = 5``
 opts in); with more vehicles,
 or targets needing teams of b > 2, the bound is the assignment bound (`bounds.assignment`) and the
 status says so. Moving targets are refused (``unsupported``). The DP's size is
-``S * N * M(M-1) * (2N + 4) [* (N + 2) for M = 3, * 2 for M > 3] * slots`` labels;
+``S * N * M(M-1) * (2N + 4) [* (N + 2) for M = 3, * (2N + 2) for M >= 4] * slots`` labels;
 ``max_labels`` coarsens the grid, then caps S, so memory stays bounded; above ``max_targets``
 (24) the DP is skipped as well: at N = 50 its coarse grid gave nothing below the assignment
 bound after 70 s.
