@@ -443,6 +443,7 @@ def price_idle(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndar
     unknown_i = n
     fresh_i = n + 1
     rdisk = 2 * n   # the disk column of `region_distances`
+    left_out = np.empty(p, dtype=np.int64)
     val[:] = NEG
     pred[:] = -1
     _first_visits(val, lam, first_g, lead_t, first_ok, pos_t, pairs, g0, dt,
@@ -474,6 +475,21 @@ def price_idle(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndar
                         last_i = i - n - 2
                     else:
                         last_i = -1
+                    # What is known of the vehicles each next pair leaves out (it depends on
+                    # this label's pair and facts only, not on its slot or the next target).
+                    for q2 in range(p):
+                        i2 = -1
+                        for w in range(m):
+                            if w == pairs[q2, 0] or w == pairs[q2, 1]:
+                                continue
+                            if w == a:
+                                fw = k
+                            elif w == b:
+                                fw = b_idle
+                            else:
+                                fw = i
+                            i2 = fw if i2 < 0 else _merge(i2, fw, n)
+                        left_out[q2] = i2
                     run = NEG
                     for s in range(kk):
                         v = val[layer, k, q, ef, s]
@@ -497,18 +513,7 @@ def price_idle(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndar
                             for q2 in range(p):
                                 c = pairs[q2, 0]
                                 h = pairs[q2, 1]
-                                # What is known of the vehicles left out of the next visit.
-                                i2 = -1
-                                for w in range(m):
-                                    if w == c or w == h:
-                                        continue
-                                    if w == a:
-                                        fw = k
-                                    elif w == b:
-                                        fw = b_idle
-                                    else:
-                                        fw = i
-                                    i2 = fw if i2 < 0 else _merge(i2, fw, n)
+                                i2 = left_out[q2]
                                 tl_exact = math.inf
                                 if c == a:
                                     tl = t + lkl / speeds[c]
