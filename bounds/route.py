@@ -98,23 +98,61 @@ LP optimum over all walks. Only ``L(lambda)``, computed by the DP itself, enters
 solver tolerances cannot make it invalid; the final value is raised by ``1e-9`` relative for the
 DP's floating-point sums.
 
+Interchangeable vehicles (M >= 4, `pooled`)
+--------------------------------------------
+When the M >= 4 vehicles share one speed ``V`` and ``d*``, ``p_max``, ``p_min`` do not depend
+on the pair (they may on the target), a vehicle's identity matters only while it is at its
+start. `bounds.kernels.route_pooled.price_pooled` then records, instead of one merged idle
+fact, *one fact per vehicle* other than the last visit's lead (which is on ``y_k``): within
+``rho_j`` of ``y_j`` (it led or helped, worth ``p_max``, the last visit it took part in, to
+``j``), unknown (it helped a visit worth ``p_min``), or "vehicle w at its start". The facts are
+kept as a sorted tuple (a multiset: the moved vehicles are interchangeable, since every one
+of them has the same speed and pair parameters), ranked by the combinatorial number system:
+``C(N + M + M - 1, M - 1)`` states instead of ``M (M - 1) (2N + 4) (2N + 2)``. Nothing is
+merged, so a vehicle rejoining a pair flies from its own fact. The transitions are those
+above, per role: the last lead (exact flight from ``y_k``), a vehicle at its start (exact), a
+vehicle near ``y_j`` (at least ``max(L_jl - rho_j, 0) / V``), unknown (0); the start-time
+bounds of a moved vehicle are the least over the vehicles no longer at their start, and in the
+first layer the helper's point is the nearer of the two the first visit's vehicles can have
+(the tuple does not say which of them led). A sequence visits each target once, so a label
+never goes to ``y_k`` nor to a target some vehicle is near. Three refinements, each valid:
+
+- *ng-route memory* (``ng_size``): the label also records which of the ``ng_size - 1``
+  targets nearest ``y_k`` the walk has visited since they entered its neighbourhoods (the
+  standard ng-route relaxation: an elementary sequence never violates it). Without it the
+  master's optimal columns visit some targets two to four times;
+- *earliest time per label*: each label keeps, beside its best value, the least visit-time
+  lower bound over every walk mapped to it (at least ``G_s``), and the next flights start from
+  it instead of ``G_s``; the pair (best value, earliest time) is at least as good as every walk
+  of the label, so dominance still holds, and the grid's rounding no longer accumulates along a
+  walk;
+- labels with equal facts are one vehicle choice (the vehicles are interchangeable).
+
+Labels: ``S * N * C(N + 2M - 2, M - 1) * 2^(ng_size - 1) * slots`` (20 bytes each: value,
+predecessor, earliest time). On the benchmark family (12 M labels, ``ng_size = 2``) route /
+exact is 1.036 at M = 4, N = 6 (400 slots), 1.048 at M = 4, N = 8 (206 slots) and 1.034 at
+M = 5, N = 6 (122 slots), against 1.070, 1.088 and 1.083 with merged idle facts (medians,
+`benchmarks.bench_bounds`). At M = 4, N = 8 (4 instances, medians) the pooled facts alone give
+1.058 (400 slots), with earliest times 1.055 (400 slots), with ng_size = 2 as well 1.048 (206
+slots; ng_size = 4 at 150 slots: 1.048). At M = 4, N = 12 it takes about 100 s (42 slots).
+Fleets with unequal speeds or per-pair capture parameters keep the merged idle facts above.
+
 Combination, and what the DP does not cover
 -------------------------------------------
 The result is ``min(route, assignment)`` (both valid). The DP runs for the pair model with
-``M <= max_vehicles`` (3 by default: at M = 4 the labels are 2 (2N + 2) / (N + 2) times as many as
-at M = 3 and the grid coarsens with them, so at N = 8 it takes about 18 s for 1.09 of the optimum,
-against the assignment bound's 1.11 at once, `benchmarks.bench_bounds`; ``max_vehicles = 5``
-opts in); with more vehicles,
-or targets needing teams of b > 2, the bound is the assignment bound (`bounds.assignment`) and the
-status says so. Moving targets are refused (``unsupported``). The DP's size is
-``S * N * M(M-1) * (2N + 4) [* (N + 2) for M = 3, * (2N + 2) for M >= 4] * slots`` labels;
-``max_labels`` coarsens the grid, then caps S, so memory stays bounded; above ``max_targets``
-(24) the DP is skipped as well: at N = 50 its coarse grid gave nothing below the assignment
-bound after 70 s.
+``M <= max_vehicles`` (3 by default: at M = 4 and N = 8 the DP takes about 10 s where the
+assignment bound takes a millisecond, and it grows fast with N; ``max_vehicles = 5`` opts in);
+with more vehicles, or targets needing teams of b > 2, the bound is the assignment bound
+(`bounds.assignment`) and the status says so. Moving targets are refused (``unsupported``).
+The DP's size is ``S * N * M(M-1) * (2N + 4) [* (N + 2) for M = 3, * (2N + 2) for M >= 4]
+* slots`` labels (M >= 4 interchangeable: above); ``max_labels`` coarsens the grid, then caps
+S, so memory stays bounded; above ``max_targets`` (24) the DP is skipped as well: at N = 50 its
+coarse grid gave nothing below the assignment bound after 70 s.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -145,7 +183,8 @@ class RouteOptions:
         Most time slots of the DP grid.
     max_labels : int
         Most labels (layers x targets x pairs x helper regions x slots) the DP may allocate;
-        the grid is coarsened, then the layers capped, to stay within it (12 bytes a label).
+        the grid is coarsened, then the layers capped, to stay within it (12 bytes a label;
+        20 for M >= 4 interchangeable vehicles, which also keep an earliest time).
     max_steps : int
         Most layers (visits) the DP follows; later visits are bounded by the value ceilings.
     max_targets : int
@@ -154,6 +193,10 @@ class RouteOptions:
     max_vehicles : int
         Largest M the DP runs for (it tracks the pair of each visit: M (M - 1) pairs); above
         it, and for teams of b > 2, the method returns the assignment bound.
+    ng_size : int
+        For M >= 4 interchangeable vehicles (`pooled`): each label remembers which of the
+        ``ng_size - 1`` targets nearest its own the walk has visited, and does not revisit
+        them (labels times ``2^(ng_size - 1)``).
     horizon : float
         The grid ends at ``t0 + horizon * (feasible completion - t0)``; later visits count at
         the last grid point.
@@ -173,6 +216,7 @@ class RouteOptions:
     max_steps: int = 40
     max_targets: int = 24
     max_vehicles: int = 3
+    ng_size: int = 2
     horizon: float = 1.3
     tolerance: float = 1e-4
     time_limit: float | None = None
@@ -187,6 +231,7 @@ class RouteOptions:
         positive_count(self.max_labels, "max_labels", owner)
         positive_count(self.max_steps, "max_steps", owner)
         positive_count(self.max_vehicles, "max_vehicles", owner, low=2)
+        positive_count(self.ng_size, "ng_size", owner)
         positive_count(self.max_targets, "max_targets", owner)
         for name in ("horizon", "tolerance"):
             value = getattr(self, name)
@@ -251,13 +296,50 @@ def label_kinds(n: int, m: int) -> int:
     return (2 * n + 4) * ((n + 2) if m == 3 else (2 * n + 2))
 
 
+def pooled(model: StepModel) -> bool:
+    """Whether the route DP treats moved vehicles as interchangeable (`price_pooled`).
+
+    Parameters
+    ----------
+    model : StepModel
+        The model.
+
+    Returns
+    -------
+    bool
+        True for M >= 4 vehicles of one speed whose ``d*``, ``p_max`` and ``p_min`` do not
+        depend on the pair (they may depend on the target).
+    """
+    m = model.num_vehicles
+    if m < 4 or not np.all(model.speeds == model.speeds[0]):
+        return False
+    a, b = model.pairs[:, 0], model.pairs[:, 1]
+    for x in (model.d_star, model.p_max, model.p_min):
+        per_pair = np.asarray(x)[:, a, b]
+        if not np.all(per_pair == per_pair[:, :1]):
+            return False
+    return True
+
+
+def _label_dims(model: StepModel, opts: RouteOptions) -> tuple[int, int]:
+    """The DP's P and D dimensions.
+
+    (ordered pairs, `label_kinds`), or (1, fact multisets x ng memories) for interchangeable
+    vehicles (`pooled`).
+    """
+    n, m = model.num_targets, model.num_vehicles
+    if pooled(model):
+        r = m - 1
+        return 1, math.comb(n + 1 + m + r - 1, r) << (min(opts.ng_size, n) - 1)
+    return m * (m - 1), label_kinds(n, m)
+
+
 def _build(model: StepModel, opts: RouteOptions, completion: float | None) -> _Problem:
     """Grid, gains and times of the DP (module docstring)."""
     from bounds.kernels.route_dp import region_distances
 
-    n, m = model.num_targets, model.num_vehicles
+    n = model.num_targets
     pairs = np.ascontiguousarray(model.pairs, dtype=np.int64)
-    p = pairs.shape[0]
     a, b = pairs[:, 0], pairs[:, 1]
     j = np.arange(n)[:, None]
     d = model.vehicle_distances
@@ -288,9 +370,9 @@ def _build(model: StepModel, opts: RouteOptions, completion: float | None) -> _P
     end = completion if completion is not None and math.isfinite(completion) else t_pos[-1]
     horizon = max(t0 + opts.horizon * (end - t0), float(t_pos[-1]),
                   float(model.earliest_arrival.max()))
-    dd = label_kinds(n, m)
+    pdim, dd = _label_dims(model, opts)
     steps = min(n, opts.max_steps)
-    per_slot = n * p * dd
+    per_slot = n * pdim * dd
     while True:
         slots = min(opts.slots, opts.max_labels // max(steps * per_slot, 1))
         if slots >= MIN_SLOTS or steps == 1:
@@ -326,6 +408,43 @@ def _build(model: StepModel, opts: RouteOptions, completion: float | None) -> _P
                     steps=steps, slots=slots)
 
 
+def _pooled_tables(model: StepModel, prob: _Problem, ng: int) -> tuple[np.ndarray, ...]:
+    """Ranking, start-time and ng-memory tables of `price_pooled` (M >= 4, interchangeable)."""
+    n, m = model.num_targets, model.num_vehicles
+    r = m - 1
+    alphabet = n + 1 + m
+    binom = np.array([[math.comb(a, b) for b in range(r + 2)] for a in range(alphabet + r + 1)],
+                     dtype=np.int64)
+    decode = np.zeros((math.comb(alphabet + r - 1, r), r), dtype=np.int64)
+    for tup in itertools.combinations_with_replacement(range(alphabet), r):
+        decode[sum(math.comb(tup[i] + i, i + 1) for i in range(r))] = tup
+    # Per mask of the vehicles still at their start: the least start-time bounds over the others.
+    t0 = float(model.start_time)
+    lead = t0 + prob.start_d / prob.speeds[:, None]                         # (M, N)
+    helps = t0 + (prob.start_d - prob.dstar[:, 0][None, :]) / prob.speeds[:, None]
+    masks = np.arange(1 << m)
+    moved = ((masks[:, None] >> np.arange(m)[None, :]) & 1) == 0            # (2^M, M)
+    moved_lead = np.where(moved[:, :, None], lead[None], np.inf).min(axis=1)
+    moved_help = np.where(moved[:, :, None], helps[None], np.inf).min(axis=1)
+    moved_lead[~np.isfinite(moved_lead)] = t0
+    moved_help[~np.isfinite(moved_help)] = t0
+    # ng-route memory: each target's ng - 1 nearest others.
+    near = [[int(u) for u in np.argsort(prob.dist[k], kind="stable") if u != k][:ng - 1]
+            for k in range(n)]
+    ngpos = np.full((n, n), -1, dtype=np.int64)
+    for k in range(n):
+        ngpos[k, near[k]] = np.arange(len(near[k]))
+    nm = 1 << (ng - 1)
+    memnext = np.zeros((n, nm, n), dtype=np.int64)
+    for k in range(n):
+        for mem in range(nm):
+            kept = {k} | {u for i, u in enumerate(near[k]) if (mem >> i) & 1}
+            for l_ in range(n):
+                memnext[k, mem, l_] = sum(1 << i for i, u in enumerate(near[l_]) if u in kept)
+    return (binom, decode, np.ascontiguousarray(moved_lead), np.ascontiguousarray(moved_help),
+            ngpos, memnext)
+
+
 def _master(columns: list[np.ndarray], values: list[float], n: int
             ) -> tuple[np.ndarray, float, float] | None:
     """Dual of the restricted master LP: min sum lam + mu s.t. a_r lam + mu >= c_r, >= 0."""
@@ -346,13 +465,18 @@ def _column_generation(model: StepModel, prob: _Problem, opts: RouteOptions,
                        started: float) -> tuple[float, dict[str, Any]]:
     """Minimise the Lagrangian bound over the multipliers; return the least value seen."""
     from bounds.kernels.route_dp import backtrack, best_ends, price, price_idle
+    from bounds.kernels.route_pooled import price_pooled
 
     n = model.num_targets
-    p = prob.pairs.shape[0]
-    shape = (prob.steps, n, p, label_kinds(n, model.num_vehicles), prob.slots)
+    pdim, dd = _label_dims(model, opts)
+    shape = (prob.steps, n, pdim, dd, prob.slots)
     idle = model.num_vehicles >= 3
     val = np.empty(shape)
     pred = np.empty(shape, dtype=np.int32)
+    pool = pooled(model)
+    if pool:
+        tmin = np.empty(shape)
+        tables = _pooled_tables(model, prob, min(opts.ng_size, n))
     lam = np.zeros(n)
     columns: list[np.ndarray] = []
     values: list[float] = []
@@ -368,7 +492,13 @@ def _column_generation(model: StepModel, prob: _Problem, opts: RouteOptions,
                 prob.help_t, prob.first_ok, prob.pos_t, prob.dist, prob.rd,
                 prob.fd, prob.start_d, prob.speeds, prob.pairs, prob.dstar,
                 prob.g0, prob.dt, tail)
-        z, _layer, _idx = price_idle(*args) if idle else price(*args)
+        if pool:
+            z, _layer, _idx = price_pooled(
+                val, pred, tmin, lam, prob.gmax, prob.gmin, prob.first_g, prob.lead_t,
+                prob.first_ok, prob.pos_t, prob.dist, prob.rd, prob.fd, prob.start_d,
+                float(prob.speeds[0]), prob.pairs, prob.dstar, prob.g0, prob.dt, tail, *tables)
+        else:
+            z, _layer, _idx = price_idle(*args) if idle else price(*args)
         bound = math.fsum(lam) + max(z, 0.0)
         history.append(bound)
         best = min(best, bound)

@@ -16,7 +16,7 @@ import pytest
 from bounds import kernels as K
 from bounds.exhaustive import exhaustive
 from bounds.model import step_model
-from bounds.route import RouteOptions, route
+from bounds.route import RouteOptions, pooled, route
 from crh_opt.errors import OptionError
 from crh_opt.scenario import load_scenario, parse
 
@@ -131,6 +131,78 @@ def test_idle_vehicles_never_below_exact_optimum(chunk: int) -> None:
         assert raw >= exact.bound * (1 - 1e-12) - 1e-12, (chunk, k, m, raw, exact.bound)
         for value in res.info["history"]:
             assert value * (1 + 1e-9) + 1e-9 >= exact.bound, (chunk, k, value, exact.bound)
+
+
+def interchangeable_model(rng: np.random.Generator, n: int, m: int) -> Any:
+    """A random step model whose vehicles share one speed and whose capture parameters do not
+    depend on the pair (per-target overrides and p_min > 0 allowed), from t = 0 or later."""
+    doc = random_doc(rng, n, m)
+    speed = float(rng.choice([1.0, float(rng.uniform(0.5, 1.8))]))
+    for v in doc["vehicles"]:
+        v["speed"] = speed
+    doc["capture"].pop("pairs", None)
+    sc = parse(doc)
+    if rng.random() < 0.35:
+        pos = sc.vehicle_positions + rng.normal(0, 3.0, sc.vehicle_positions.shape)
+        return step_model(sc, time=float(rng.uniform(0.5, 20.0)), positions=pos)
+    return step_model(sc)
+
+
+@pytest.mark.parametrize("chunk", range(3))
+def test_interchangeable_vehicles_never_below_exact_optimum(chunk: int) -> None:
+    """M = 4 to 6 vehicles of one speed (`bounds.route.pooled`: moved vehicles are pooled as
+    a multiset of facts, ng-route memory, earliest times per label): on 120 random instances
+    with N = 3 to 6 (M = 4), 3 to 5 (M = 5) and 3 to 4 (M = 6), ng_size 1 to 4, the route
+    bound, and every round of it, is at least the exact optimum."""
+    rng = np.random.default_rng(3000 + chunk)
+    for k in range(40):
+        m = 4 + k % 3
+        n = int(rng.integers(3, 7 if m == 4 else 6 if m == 5 else 5))
+        model = interchangeable_model(rng, n, m)
+        assert pooled(model)
+        opts = RouteOptions(slots=int(rng.choice([48, 120])), max_iterations=6, max_vehicles=6,
+                            ng_size=1 + k % 4)
+        shared: dict[str, Any] = {}
+        exact = exhaustive(model, None, shared)
+        assert exact.ok and exact.bound is not None, exact.status
+        res = route(model, opts, shared)
+        assert res.ok, res.status
+        raw = res.info["route_bound"]
+        assert raw is not None
+        assert raw >= exact.bound * (1 - 1e-12) - 1e-12, (chunk, k, m, n, raw, exact.bound)
+        for value in res.info["history"]:
+            assert value * (1 + 1e-9) + 1e-9 >= exact.bound, (chunk, k, value, exact.bound)
+
+
+def test_pooled_known_answer() -> None:
+    """A mission of the benchmark family (4 vehicles of speed 1, 6 targets, d* = 2), exact
+    optimum 250.84366: the pooled labels bound it within 5 % (1.0375 at the default grid; the
+    merged idle facts gave 1.062), and never below it."""
+    model = step_model(load_scenario(DATA / "route_pooled_m4n6.json"))
+    assert pooled(model)
+    exact = exhaustive(model, None, {})
+    res = route(model, RouteOptions(max_vehicles=5), {})
+    assert exact.bound == pytest.approx(250.84366, abs=1e-4)
+    assert exact.bound <= res.info["route_bound"] <= exact.bound * 1.05
+
+
+def test_pooled_only_for_interchangeable_vehicles() -> None:
+    """The pooled labels need one speed and pair-independent capture parameters (and M >= 4);
+    otherwise the per-pair kernel runs."""
+    rng = np.random.default_rng(5)
+    doc = random_doc(rng, 5, 4)
+    for v in doc["vehicles"]:
+        v["speed"] = 1.0
+    doc["capture"].pop("pairs", None)
+    assert pooled(step_model(parse(doc)))
+    doc["vehicles"][2]["speed"] = 1.5
+    assert not pooled(step_model(parse(doc)))
+    doc["vehicles"][2]["speed"] = 1.0
+    doc["capture"]["pairs"] = [{"vehicles": ["v0", "v1"], "d_star": 0.3}]
+    assert not pooled(step_model(parse(doc)))
+    doc["capture"].pop("pairs")
+    doc["vehicles"] = doc["vehicles"][:3]
+    assert not pooled(step_model(parse(doc)))
 
 
 @pytest.mark.parametrize(("name", "optimum"), [("route_idle_helper", 36.51512),
