@@ -75,6 +75,15 @@ collects at most ``p R_l(G_{s_{n+1}})`` (R non-increasing), ``p`` the pair's ``p
 ``p_min`` as the label's type says; a first visit collects ``p R_k(tau_1)`` exactly. So every
 sequence is a *walk* of labels whose gains sum to at least its value.
 
+*Earliest time per label.* Beside its best value, each label keeps ``E``, the least of these
+time lower bounds over every walk the DP maps to it (``G_s <= E``), and the next flights start
+from ``E`` instead of ``G_s``. The pair (best value, ``E``) is at least as good as every walk of
+the label, and every bound above is non-decreasing in the start time, so every sequence still
+maps to a walk whose gains are at least its value; the grid's rounding no longer accumulates
+along a walk. The dominance skip stays valid: a label of slot s' > s has ``E' >= G_{s'} > E``.
+Measured on the benchmark family (same grids, medians): route / exact at M = 2, N = 10 went
+from 1.038 to 1.035, at M = 3, N = 8 from 1.044 to 1.036.
+
 Lagrangian bound (valid for every multiplier vector)
 ----------------------------------------------------
 For ``lambda >= 0`` and any sequence (a walk w that visits each target exactly once),
@@ -115,24 +124,20 @@ vehicle near ``y_j`` (at least ``max(L_jl - rho_j, 0) / V``), unknown (0); the s
 bounds of a moved vehicle are the least over the vehicles no longer at their start, and in the
 first layer the helper's point is the nearer of the two the first visit's vehicles can have
 (the tuple does not say which of them led). A sequence visits each target once, so a label
-never goes to ``y_k`` nor to a target some vehicle is near. Three refinements, each valid:
+never goes to ``y_k`` nor to a target some vehicle is near. Refinements, each valid:
 
 - *ng-route memory* (``ng_size``): the label also records which of the ``ng_size - 1``
   targets nearest ``y_k`` the walk has visited since they entered its neighbourhoods (the
   standard ng-route relaxation: an elementary sequence never violates it). Without it the
   master's optimal columns visit some targets two to four times;
-- *earliest time per label*: each label keeps, beside its best value, the least visit-time
-  lower bound over every walk mapped to it (at least ``G_s``), and the next flights start from
-  it instead of ``G_s``; the pair (best value, earliest time) is at least as good as every walk
-  of the label, so dominance still holds, and the grid's rounding no longer accumulates along a
-  walk;
+- the earliest time per label (above);
 - labels with equal facts are one vehicle choice (the vehicles are interchangeable).
 
-Labels: ``S * N * C(N + 2M - 2, M - 1) * 2^(ng_size - 1) * slots`` (20 bytes each: value,
-predecessor, earliest time). On the benchmark family (12 M labels, ``ng_size = 2``) route /
-exact is 1.036 at M = 4, N = 6 (400 slots), 1.048 at M = 4, N = 8 (206 slots) and 1.034 at
-M = 5, N = 6 (122 slots), against 1.070, 1.088 and 1.083 with merged idle facts (medians,
-`benchmarks.bench_bounds`). At M = 4, N = 8 (4 instances, medians) the pooled facts alone give
+Labels: ``S * N * C(N + 2M - 2, M - 1) * 2^(ng_size - 1) * slots``. On the benchmark family
+(12 M labels, ``ng_size = 2``) route / exact is 1.036 at M = 4, N = 6 (400 slots), 1.048 at
+M = 4, N = 8 (206 slots) and 1.034 at M = 5, N = 6 (122 slots), against 1.070, 1.088 and 1.083
+with merged idle facts (medians, `benchmarks.bench_bounds`; on 8 fresh M = 4, N = 8 missions:
+median 1.045, max 1.087). At M = 4, N = 8 (4 instances, medians) the pooled facts alone give
 1.058 (400 slots), with earliest times 1.055 (400 slots), with ng_size = 2 as well 1.048 (206
 slots; ng_size = 4 at 150 slots: 1.048). At M = 4, N = 12 it takes about 100 s (42 slots).
 Fleets with unequal speeds or per-pair capture parameters keep the merged idle facts above.
@@ -183,8 +188,8 @@ class RouteOptions:
         Most time slots of the DP grid.
     max_labels : int
         Most labels (layers x targets x pairs x helper regions x slots) the DP may allocate;
-        the grid is coarsened, then the layers capped, to stay within it (12 bytes a label;
-        20 for M >= 4 interchangeable vehicles, which also keep an earliest time).
+        the grid is coarsened, then the layers capped, to stay within it (20 bytes a label:
+        value, predecessor, earliest time).
     max_steps : int
         Most layers (visits) the DP follows; later visits are bounded by the value ceilings.
     max_targets : int
@@ -473,9 +478,9 @@ def _column_generation(model: StepModel, prob: _Problem, opts: RouteOptions,
     idle = model.num_vehicles >= 3
     val = np.empty(shape)
     pred = np.empty(shape, dtype=np.int32)
+    tmin = np.empty(shape)
     pool = pooled(model)
     if pool:
-        tmin = np.empty(shape)
         tables = _pooled_tables(model, prob, min(opts.ng_size, n))
     lam = np.zeros(n)
     columns: list[np.ndarray] = []
@@ -488,7 +493,7 @@ def _column_generation(model: StepModel, prob: _Problem, opts: RouteOptions,
     deadline = math.inf if opts.time_limit is None else started + opts.time_limit
     for _it in range(opts.max_iterations):
         tail = np.maximum(prob.ceiling - lam[:, None], 0.0).sum(axis=0)
-        args = (val, pred, lam, prob.gmax, prob.gmin, prob.first_g, prob.lead_t,
+        args = (val, pred, tmin, lam, prob.gmax, prob.gmin, prob.first_g, prob.lead_t,
                 prob.help_t, prob.first_ok, prob.pos_t, prob.dist, prob.rd,
                 prob.fd, prob.start_d, prob.speeds, prob.pairs, prob.dstar,
                 prob.g0, prob.dt, tail)

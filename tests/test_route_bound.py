@@ -109,28 +109,33 @@ def test_never_below_exact_optimum(chunk: int) -> None:
 
 
 
+def assert_dp_at_least_exact(model: Any, opts: RouteOptions, tag: tuple[int, ...]) -> None:
+    """The route DP's bound, and the Lagrangian value of every round, is at least the exact
+    optimum of the exhaustive search."""
+    shared: dict[str, Any] = {}
+    exact = exhaustive(model, None, shared)
+    assert exact.ok and exact.bound is not None, exact.status
+    res = route(model, opts, shared)
+    assert res.ok, res.status
+    raw = res.info["route_bound"]
+    assert raw is not None
+    assert raw >= exact.bound * (1 - 1e-12) - 1e-12, (tag, raw, exact.bound)
+    for value in res.info["history"]:
+        assert value * (1 + 1e-9) + 1e-9 >= exact.bound, (tag, value, exact.bound)
+
+
 @pytest.mark.parametrize("chunk", range(3))
 def test_idle_vehicles_never_below_exact_optimum(chunk: int) -> None:
     """M >= 3, where the labels track the vehicles outside the pair: on 150 random instances
     (M = 3 with N = 5 to 8, where pairs rotate through several visits, so a wrong idle-vehicle
-    rule shows; M = 4 and 5 with N = 3 to 5, where idle facts are merged) the route bound, and
-    every round of it, is at least the exact optimum."""
+    rule shows; M = 4 and 5 with N = 3 to 5, most with unequal speeds, where idle facts are
+    merged) the route bound, and every round of it, is at least the exact optimum."""
     rng = np.random.default_rng(2000 + chunk)
     opts = RouteOptions(slots=48, max_iterations=6, max_vehicles=5)
     for k in range(50):
         m = 3 if chunk < 2 else 4 + k % 2
         n = int(rng.integers(5, 9) if m == 3 else rng.integers(3, 6))
-        model = random_model(rng, n, m)
-        shared: dict[str, Any] = {}
-        exact = exhaustive(model, None, shared)
-        assert exact.ok and exact.bound is not None, exact.status
-        res = route(model, opts, shared)
-        assert res.ok, res.status
-        raw = res.info["route_bound"]
-        assert raw is not None
-        assert raw >= exact.bound * (1 - 1e-12) - 1e-12, (chunk, k, m, raw, exact.bound)
-        for value in res.info["history"]:
-            assert value * (1 + 1e-9) + 1e-9 >= exact.bound, (chunk, k, value, exact.bound)
+        assert_dp_at_least_exact(random_model(rng, n, m), opts, (chunk, k, m, n))
 
 
 def interchangeable_model(rng: np.random.Generator, n: int, m: int) -> Any:
@@ -162,16 +167,7 @@ def test_interchangeable_vehicles_never_below_exact_optimum(chunk: int) -> None:
         assert pooled(model)
         opts = RouteOptions(slots=int(rng.choice([48, 120])), max_iterations=6, max_vehicles=6,
                             ng_size=1 + k % 4)
-        shared: dict[str, Any] = {}
-        exact = exhaustive(model, None, shared)
-        assert exact.ok and exact.bound is not None, exact.status
-        res = route(model, opts, shared)
-        assert res.ok, res.status
-        raw = res.info["route_bound"]
-        assert raw is not None
-        assert raw >= exact.bound * (1 - 1e-12) - 1e-12, (chunk, k, m, n, raw, exact.bound)
-        for value in res.info["history"]:
-            assert value * (1 + 1e-9) + 1e-9 >= exact.bound, (chunk, k, value, exact.bound)
+        assert_dp_at_least_exact(model, opts, (chunk, k, m, n))
 
 
 def test_pooled_known_answer() -> None:

@@ -16,7 +16,8 @@ with ``D = 2N + 4`` for two vehicles (`price`):
 
 ``val`` holds the largest Lagrangian value (gains minus multipliers) of a walk reaching the
 label, ``-inf`` when none does; ``pred`` the flat index of the predecessor label in layer
-``n - 1`` (-1 for first visits).
+``n - 1`` (-1 for first visits); ``tmin`` the least visit-time lower bound over the walks
+reaching it (``>= G_s``; the next flights start from it).
 
 With M >= 3 vehicles `price_idle` replaces `price`: each helper region times a state of the
 vehicles outside the pair (within ``rho_j`` of ``y_j``, unknown, at their start, and for M >= 4
@@ -141,11 +142,26 @@ def _slot(t: float, g0: float, dt: float, kk: int) -> int:
     return s
 
 
+@nb.njit(cache=True, inline="always")
+def _offer(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, layer: int, k: int, q: int,
+           e: int, s: int, v: float, t: float, here: int) -> None:
+    """Offer a walk of value ``v`` and time lower bound ``t`` to a label.
+
+    The label keeps the best value (and that walk's predecessor) and, separately, the earliest
+    time of every walk offered to it.
+    """
+    if v > val[layer, k, q, e, s]:
+        val[layer, k, q, e, s] = v
+        pred[layer, k, q, e, s] = here
+    if t < tmin[layer, k, q, e, s]:
+        tmin[layer, k, q, e, s] = t
+
+
 @nb.njit(cache=True)
-def _first_visits(val: np.ndarray, lam: np.ndarray, first_g: np.ndarray, lead_t: np.ndarray,
-                  first_ok: np.ndarray, pos_t: np.ndarray, pairs: np.ndarray, g0: float,
-                  dt: float, kind_max: int, kind_min: int) -> None:
-    """Fill layer 0: every first visit, from the start positions at its exact time.
+def _first_visits(val: np.ndarray, tmin: np.ndarray, lam: np.ndarray, first_g: np.ndarray,
+                  lead_t: np.ndarray, first_ok: np.ndarray, pos_t: np.ndarray,
+                  pairs: np.ndarray, g0: float, dt: float, kind_max: int, kind_min: int) -> None:
+    """Fill layer 0 (values and earliest times): every first visit at its exact time.
 
     It goes to label kind ``kind_max`` (worth ``p_max``) or ``kind_min`` (worth ``p_min``).
     """
@@ -159,10 +175,14 @@ def _first_visits(val: np.ndarray, lam: np.ndarray, first_g: np.ndarray, lead_t:
                 v2 = first_g[0, k, q] - lam[k]
                 if v2 > val[0, k, q, kind_max, s]:
                     val[0, k, q, kind_max, s] = v2
+                if t < tmin[0, k, q, kind_max, s]:
+                    tmin[0, k, q, kind_max, s] = t
             if first_ok[k, q] & 2:
                 v = first_g[1, k, q] - lam[k]
                 if v > val[0, k, q, kind_min, s]:
                     val[0, k, q, kind_min, s] = v
+                if t < tmin[0, k, q, kind_min, s]:
+                    tmin[0, k, q, kind_min, s] = t
 
 
 @nb.njit(cache=True)
@@ -194,7 +214,8 @@ def _best_label(val: np.ndarray, tail: np.ndarray) -> tuple[float, int, int]:
 
 
 @nb.njit(cache=True)
-def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
+def price(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndarray,
+          gmax: np.ndarray,
           gmin: np.ndarray, first_g: np.ndarray, lead_t: np.ndarray, help_t: np.ndarray,
           first_ok: np.ndarray,
           pos_t: np.ndarray, dist: np.ndarray, rd: np.ndarray, fd: np.ndarray,
@@ -205,8 +226,9 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
 
     Parameters
     ----------
-    val, pred : numpy.ndarray
-        Label values and predecessors, (S, N, P, D, K), overwritten.
+    val, pred, tmin : numpy.ndarray
+        Label values, predecessors and earliest times (the least visit-time lower bound over
+        the walks of each label, `bounds.route`), (S, N, P, D, K), overwritten.
     lam : numpy.ndarray
         Multipliers, (N,), >= 0.
     gmax, gmin : numpy.ndarray
@@ -256,8 +278,9 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
     first_min = 2 * n + 3
     val[:] = NEG
     pred[:] = -1
+    tmin[:] = np.inf
     # First visits, from the start positions (exact times).
-    _first_visits(val, lam, first_g, lead_t, first_ok, pos_t, pairs, g0, dt, first_max,
+    _first_visits(val, tmin, lam, first_g, lead_t, first_ok, pos_t, pairs, g0, dt, first_max,
                   first_min)
     for layer in range(ns - 1):
         tnext = pos_t[layer + 1]
@@ -280,7 +303,7 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
                             continue
                         run = v
                         here = ((k * p + q) * d + e) * kk + s
-                        t = g0 + s * dt
+                        t = tmin[layer, k, q, e, s]
                         for l_ in range(n):
                             if l_ == k or l_ == prev:
                                 continue
@@ -304,9 +327,8 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
                                 tl = max(tl, lead_t[c, l_], tnext)
                                 s1 = _slot(tl, g0, dt, kk)
                                 v1 = v + gmin[l_, q2, s1] - lam_l
-                                if v1 > val[layer + 1, l_, q2, unknown, s1]:
-                                    val[layer + 1, l_, q2, unknown, s1] = v1
-                                    pred[layer + 1, l_, q2, unknown, s1] = here
+                                _offer(val, pred, tmin, layer + 1, l_, q2, unknown, s1, v1, tl,
+                                       here)
                                 if h == a:
                                     th = t + (lkl - dstar[l_, q2]) / speeds[h]
                                     e2 = k
@@ -322,9 +344,7 @@ def price(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
                                 th = max(th, tl, help_t[l_, q2])
                                 s2 = _slot(th, g0, dt, kk)
                                 v2 = v + gmax[l_, q2, s2] - lam_l
-                                if v2 > val[layer + 1, l_, q2, e2, s2]:
-                                    val[layer + 1, l_, q2, e2, s2] = v2
-                                    pred[layer + 1, l_, q2, e2, s2] = here
+                                _offer(val, pred, tmin, layer + 1, l_, q2, e2, s2, v2, th, here)
     return _best_label(val, tail)
 
 
@@ -417,7 +437,8 @@ def _merge(x: int, y: int, n: int) -> int:
 
 
 @nb.njit(cache=True)
-def price_idle(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndarray,
+def price_idle(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndarray,
+               gmax: np.ndarray,
                gmin: np.ndarray, first_g: np.ndarray, lead_t: np.ndarray, help_t: np.ndarray,
                first_ok: np.ndarray,
                pos_t: np.ndarray, dist: np.ndarray, rd: np.ndarray, fd: np.ndarray,
@@ -446,7 +467,8 @@ def price_idle(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndar
     left_out = np.empty(p, dtype=np.int64)
     val[:] = NEG
     pred[:] = -1
-    _first_visits(val, lam, first_g, lead_t, first_ok, pos_t, pairs, g0, dt,
+    tmin[:] = np.inf
+    _first_visits(val, tmin, lam, first_g, lead_t, first_ok, pos_t, pairs, g0, dt,
                   first_max * ni + fresh_i, first_min * ni + fresh_i)
     for layer in range(ns - 1):
         tnext = pos_t[layer + 1]
@@ -497,7 +519,7 @@ def price_idle(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndar
                             continue
                         run = v
                         here = ((k * p + q) * d + ef) * kk + s
-                        t = g0 + s * dt
+                        t = tmin[layer, k, q, ef, s]
                         for l_ in range(n):
                             # A sequence visits each target once: not the last target, nor the
                             # ones the helper and the idle vehicles were last at.
@@ -533,9 +555,7 @@ def price_idle(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndar
                                 s1 = _slot(tl, g0, dt, kk)
                                 v1 = v + gmin[l_, q2, s1] - lam_l
                                 f1 = unknown_e * ni + i2
-                                if v1 > val[layer + 1, l_, q2, f1, s1]:
-                                    val[layer + 1, l_, q2, f1, s1] = v1
-                                    pred[layer + 1, l_, q2, f1, s1] = here
+                                _offer(val, pred, tmin, layer + 1, l_, q2, f1, s1, v1, tl, here)
                                 if h == a:
                                     dh = lkl
                                     e2 = k
@@ -559,7 +579,5 @@ def price_idle(val: np.ndarray, pred: np.ndarray, lam: np.ndarray, gmax: np.ndar
                                 s2 = _slot(th, g0, dt, kk)
                                 v2 = v + gmax[l_, q2, s2] - lam_l
                                 f2 = e2 * ni + i2
-                                if v2 > val[layer + 1, l_, q2, f2, s2]:
-                                    val[layer + 1, l_, q2, f2, s2] = v2
-                                    pred[layer + 1, l_, q2, f2, s2] = here
+                                _offer(val, pred, tmin, layer + 1, l_, q2, f2, s2, v2, th, here)
     return _best_label(val, tail)

@@ -23,7 +23,7 @@ import math
 import numba as nb
 import numpy as np
 
-from bounds.kernels.route_dp import TIME_SLACK, _best_label, _slot
+from bounds.kernels.route_dp import TIME_SLACK, _best_label, _offer, _slot
 
 NEG = -np.inf
 
@@ -255,11 +255,7 @@ def price_pooled(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.nd
                                 _sort(x, r)
                                 f1 = _rank(x, r, binom) * nm + mem2
                                 v1 = v + gmin[l_, 0, s1] - lam_l
-                                if v1 > val[layer + 1, l_, 0, f1, s1]:
-                                    val[layer + 1, l_, 0, f1, s1] = v1
-                                    pred[layer + 1, l_, 0, f1, s1] = here
-                                if tl < tmin[layer + 1, l_, 0, f1, s1]:
-                                    tmin[layer + 1, l_, 0, f1, s1] = tl
+                                _offer(val, pred, tmin, layer + 1, l_, 0, f1, s1, v1, tl, here)
                                 th = t + ((dv[hi] - ds) / speed if dv[hi] >= 0.0 else 0.0)
                                 if th > tl_exact + TIME_SLACK * (1.0 + abs(th)):
                                     # The lead's flight is exact: the helper cannot wait.
@@ -272,9 +268,5 @@ def price_pooled(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.nd
                                 _sort(x, r)
                                 f2 = _rank(x, r, binom) * nm + mem2
                                 v2 = v + gmax[l_, 0, s2] - lam_l
-                                if v2 > val[layer + 1, l_, 0, f2, s2]:
-                                    val[layer + 1, l_, 0, f2, s2] = v2
-                                    pred[layer + 1, l_, 0, f2, s2] = here
-                                if th < tmin[layer + 1, l_, 0, f2, s2]:
-                                    tmin[layer + 1, l_, 0, f2, s2] = th
+                                _offer(val, pred, tmin, layer + 1, l_, 0, f2, s2, v2, th, here)
     return _best_label(val, tail)
