@@ -49,6 +49,15 @@ def _rank(x: np.ndarray, r: int, binom: np.ndarray) -> int:
     return out
 
 
+@nb.njit(cache=True, inline="always")
+def _code(y: np.ndarray, x: np.ndarray, r: int, binom: np.ndarray) -> int:
+    """Rank of the facts ``y[:r]`` in any order (sorted into the scratch ``x``)."""
+    for i in range(r):
+        x[i] = y[i]
+    _sort(x, r)
+    return _rank(x, r, binom)
+
+
 @nb.njit(cache=True)
 def price_pooled(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndarray,
                  gmax: np.ndarray, gmin: np.ndarray, first_g: np.ndarray,
@@ -250,10 +259,7 @@ def price_pooled(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.nd
                                     y[c] = k
                                     c += 1
                                 y[c] = unknown
-                                for i in range(r):
-                                    x[i] = y[i]
-                                _sort(x, r)
-                                f1 = _rank(x, r, binom) * nm + mem2
+                                f1 = _code(y, x, r, binom) * nm + mem2
                                 v1 = v + gmin[l_, 0, s1] - lam_l
                                 _offer(val, pred, tmin, layer + 1, l_, 0, f1, s1, v1, tl, here)
                                 th = t + ((dv[hi] - ds) / speed if dv[hi] >= 0.0 else 0.0)
@@ -263,10 +269,7 @@ def price_pooled(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.nd
                                 th = max(th, tl, ht[hi])
                                 s2 = _slot(th, g0, dt, kk)
                                 y[c] = l_
-                                for i in range(r):
-                                    x[i] = y[i]
-                                _sort(x, r)
-                                f2 = _rank(x, r, binom) * nm + mem2
+                                f2 = _code(y, x, r, binom) * nm + mem2
                                 v2 = v + gmax[l_, 0, s2] - lam_l
                                 _offer(val, pred, tmin, layer + 1, l_, 0, f2, s2, v2, th, here)
     return _best_label(val, tail)
