@@ -583,7 +583,9 @@ def route(model: StepModel, options: RouteOptions | None = None,
         if model.needs_teams:
             why = "targets need teams of b > 2"
         elif m > opts.max_vehicles:
-            why = f"M = {m} exceeds max_vehicles = {opts.max_vehicles}"
+            kind = ", with interchangeable vehicles" if pooled(model) else ""
+            why = (f"M = {m} exceeds max_vehicles = {opts.max_vehicles} (the option "
+                   f"max_vehicles={m} runs it{kind})")
         else:
             why = f"N = {n} exceeds max_targets = {opts.max_targets}"
         status = f"ok: {why}, so the route DP does not run; the bound is the assignment bound"
