@@ -1,6 +1,8 @@
 """Experiment: how much does synchronising a capture's lead and helpers tighten the certified bound?
 
-Command: ``python -m benchmarks.exp_sync_lp [--targets 3,4,8,12] [--slots 150] [--seed 0]``.
+Command: ``python -m benchmarks.exp_sync_lp [--targets 3,4,8,12] [--slots 150] [--seed 0]``, or
+``--family m4n16 --slots 100`` for one registered family's mission (about 20 minutes there,
+both LPs).
 Prints one row per mission; nothing is written to ``reports/``. This is a measurement for
 ``docs/bounds.md`` (*How tight it is*), not a shipped bound: it does not scale (below).
 
@@ -49,7 +51,7 @@ from scipy.optimize import linprog
 
 from bounds.certified import certified, probability_profile, relaxation
 from bounds.options import CertifiedOptions
-from crh_opt.families import Family
+from crh_opt.families import Family, get_family
 from crh_opt.reward import reward
 from crh_opt.scenario import Scenario
 
@@ -210,13 +212,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--targets", default="3,4,8,12", help="comma-separated N (M = 3)")
     ap.add_argument("--slots", type=int, default=150)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--family", help="a registered family instead of the 3-vehicle missions")
     args = ap.parse_args(argv)
     print("| N | certified | flow LP, no sync | flow LP, sync | sync / certified | variables | "
           "sync s |")
     print("|---|---|---|---|---|---|---|")
-    for n in (int(x) for x in args.targets.split(",")):
-        fam = Family(vehicles=3, targets=n, mission_time=150.0,
-                     area=20.0 * float(np.sqrt(max(n, 4) / 4)))
+    families = ([get_family(args.family)] if args.family else [
+        Family(vehicles=3, targets=n, mission_time=150.0, area=20.0 * float(np.sqrt(max(n, 4) / 4)))
+        for n in (int(x) for x in args.targets.split(","))])
+    for fam in families:
+        n = fam.targets
         sc = fam.generate(args.seed)
         cert = certified(sc, CertifiedOptions(slots=args.slots)).bound or float("nan")
         free = sync_lp(sc, args.slots, sync=False)
