@@ -1,8 +1,11 @@
 """Benchmark of the step-model bounds: values, gaps between methods and times, N = 4 .. 200.
 
-Usage: python -m benchmarks.bench_bounds [--quick] [--seed S] [--out PREFIX]
+Usage: python -m benchmarks.bench_bounds [--quick] [--seed S] [--out PREFIX] [--render]
 
 Writes ``PREFIX.md`` and ``PREFIX.json`` (default ``reports/bounds``), the command at the top.
+The targets that other benchmarks measure (the certified bound's property check, the sandwich
+at team scale) are copied into the targets table from their JSON reports; ``--render`` redoes
+only that and the Markdown, from the existing JSON.
 Every figure comes from the results' own stats (``elapsed_s``, ``evaluations``); the script
 never re-times a method. Kernels are compiled (or loaded from numba's cache) before anything is
 timed; that one-off cost is reported separately.
@@ -256,7 +259,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer instances and sizes")
     parser.add_argument("--seed", type=int, default=2024)
     parser.add_argument("--out", default=str(ROOT / "reports" / "bounds"))
+    parser.add_argument("--render", action="store_true",
+                        help="rewrite the Markdown from the existing JSON and the other "
+                             "reports' targets, run nothing")
     args = parser.parse_args(argv)
+    if args.render:
+        out = Path(args.out)
+        doc = json.loads(out.with_suffix(".json").read_text())
+        doc["elsewhere"] = elsewhere_targets()
+        atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1, allow_nan=False))
+        atomic_write_text(out.with_suffix(".md"), markdown(doc))
+        print(f"wrote {out.with_suffix('.md')} and {out.with_suffix('.json')}")
+        return 0
     command = "python -m benchmarks.bench_bounds" + "".join(
         f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
     jit_s = K.warm_up()
@@ -334,12 +348,64 @@ def main(argv: list[str] | None = None) -> int:
                                         "platform": platform.platform(),
                                         "processor": platform.processor()},
         "targets": targets, "quality": quality, "groups": groups, "shipped": shipped,
+        "elsewhere": elsewhere_targets(),
     }
     out = Path(args.out)
     atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1, allow_nan=False))
     atomic_write_text(out.with_suffix(".md"), markdown(doc))
     print(f"wrote {out.with_suffix('.md')} and {out.with_suffix('.json')}")
     return 0
+
+
+def elsewhere_targets() -> list[dict[str, Any]]:
+    """The issue's targets that other benchmarks measure, read from their JSON reports.
+
+    The certified bound's property check (`benchmarks.bench_certified`, thousands of simulated
+    missions) and the team-scale sandwich (`benchmarks.bench_sandwich`) take an hour or more,
+    so they write their own reports; this table repeats their figures so that every target
+    of the bounds issue is in one place. A report that is missing is listed as such.
+
+    Returns
+    -------
+    list of dict
+        ``name``, ``measured`` (text), ``met`` (bool or None when not run) and ``source``.
+    """
+    out: list[dict[str, Any]] = []
+    cert = ROOT / "reports" / "certified.json"
+    if cert.exists():
+        c = json.loads(cert.read_text())
+        out.append({"name": "certified bound: no simulated mission above it, at least 5000 "
+                            "missions", "source": "reports/certified.md",
+                    "measured": f"{c['simulated_missions']} missions on {c['scenarios']} "
+                                f"scenarios, {c['violations']} above; median bound / best "
+                                f"simulated {c['bound_over_best_median']:.3f}",
+                    "met": c["violations"] == 0 and c["simulated_missions"] >= 5000})
+    else:
+        out.append({"name": "certified bound property check", "source": "reports/certified.md",
+                    "measured": "not run", "met": None})
+    again = ROOT / "reports" / "certified_recheck.json"
+    if again.exists():
+        c = json.loads(again.read_text())
+        out.append({"name": f"certified bound with {c['options']} (the sandwich's setting at "
+                            f"m4n16 and m10n50): no stored simulation above it",
+                    "source": "reports/certified_recheck.md",
+                    "measured": f"{c['simulated_missions']} missions, {c['violations']} above; "
+                                f"bound / default bound median "
+                                f"{c['bound_over_default_median']:.3f}",
+                    "met": c["violations"] == 0 and c["simulated_missions"] >= 5000})
+    sand = ROOT / "reports" / "sandwich.json"
+    if sand.exists():
+        for f in json.loads(sand.read_text())["families"]:
+            if f.get("target") is None:
+                continue
+            out.append({"name": f"sandwich {f['family']}: certified / best feasible, median, "
+                                f"<= {f['target']}", "source": "reports/sandwich.md",
+                        "measured": f"{f['ratio_median']:.3f} (max {f['ratio_max']:.3f}, "
+                                    f"{f['missions']} missions)", "met": f["met"]})
+    else:
+        out.append({"name": "sandwich at team scale", "source": "reports/sandwich.md",
+                    "measured": "not run", "met": None})
+    return out
 
 
 def group_line(s: dict[str, Any], name: str) -> str:
@@ -472,6 +538,11 @@ def markdown(doc: dict[str, Any]) -> str:
         per = "; ".join(f"{g['n']},{g['m']}: {g['value']:.3f}" for g in t["per_group"])
         lines.append(f"| {t['name']} | {t['worst']:.3f} | N={t['worst_n']}, M={t['worst_m']} "
                      f"| {'yes' if t['met'] else 'NO'} | {per} |")
+    lines += ["", "| target measured by another benchmark | measured | met | report |",
+              "|---|---|---|---|"]
+    for t in doc.get("elsewhere", []):
+        met = "-" if t["met"] is None else ("yes" if t["met"] else "NO")
+        lines.append(f"| {t['name']} | {t['measured']} | {met} | `{t['source']}` |")
     lines += [
         "",
         "## Exhaustive search and the relaxations where it runs",

@@ -5,6 +5,13 @@ Command: ``python -m benchmarks.bench_certified [--missions N] [--workers W]``. 
 ``reports/certified_rows.jsonl`` as it finishes, so a run stopped early (Ctrl-C, a kill) is
 resumed by the same command, and ``--report-only`` summarises the rows so far.
 
+``--recheck "helper_levels=0.9/0.6/0.3/0.1/0.03,ng_size=4"`` simulates nothing: it recomputes
+every stored scenario's bound with those options (`bounds.options.CertifiedOptions`) and checks
+the same simulated rewards against it, writing ``reports/certified_recheck.md`` and ``.json``.
+The bound is valid for every option value by its derivation; this is how a non-default setting
+(the sandwich benchmark's, `benchmarks.bench_sandwich`) is tried against thousands of missions
+without simulating them again.
+
 For every family without moving targets (`crh_opt.families.FAMILIES`; the bound refuses moving
 targets) and mission seed, the certified bound is computed once (`bounds.certified`) and the
 mission is simulated under a rotation of controllers: every registered formulation with its
@@ -90,6 +97,30 @@ def run_mission(family: str, seed: int, controllers: list[tuple[str, str | None,
             "bound_s": b.elapsed_s, "runs": runs}
 
 
+def recheck_row(row: dict[str, Any], options: dict[str, Any]) -> dict[str, Any]:
+    """One stored scenario's row with its bound recomputed under ``options``.
+
+    Parameters
+    ----------
+    row : dict
+        A row of ``certified_rows.jsonl`` (its simulated rewards are kept).
+    options : dict
+        Certified-bound options, as on the command line.
+
+    Returns
+    -------
+    dict
+        The row with ``bound``, ``status`` and ``bound_s`` replaced and the stored bound as
+        ``bound_default``.
+    """
+    from crh_opt.bounding import compute_bound
+    from crh_opt.families import FAMILIES
+
+    b = compute_bound(FAMILIES[row["family"]].generate(row["seed"]), "certified", options)
+    return {**row, "bound_default": row["bound"], "bound": b.bound, "status": b.status,
+            "bound_s": b.elapsed_s}
+
+
 def plan(missions: int) -> list[tuple[str, int, list[tuple[str, str | None, str | None]]]]:
     """Spread ``missions`` simulated missions over the families, each a rotation of controllers.
 
@@ -124,8 +155,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(ROOT / "reports" / "certified"))
     ap.add_argument("--report-only", action="store_true",
                     help="summarise the rows written so far, run nothing")
+    ap.add_argument("--recheck", metavar="OPTIONS",
+                    help="recompute the stored scenarios' bounds with these options "
+                         "(key=value,...) and check the stored rewards against them")
     args = ap.parse_args(argv)
     rows_path = Path(args.out + "_rows.jsonl")
+    if args.recheck:
+        return recheck(rows_path, args.recheck, args.workers, args.out + "_recheck")
     done = {}
     if rows_path.exists():
         for line in rows_path.read_text().splitlines():
@@ -154,6 +190,40 @@ def main(argv: list[str] | None = None) -> int:
     Path(args.out + ".json").write_text(json.dumps(doc, indent=1) + "\n")
     Path(args.out + ".md").write_text(markdown(doc))
     print(markdown(doc))
+    return 0 if doc["violations"] == 0 else 1
+
+
+def recheck(rows_path: Path, text: str, workers: int, out: str) -> int:
+    """The ``--recheck`` run (module docstring); exit status 1 on any violation."""
+    from crh_opt.options import parse_pairs
+
+    options = parse_pairs(text.split(","), "--recheck")
+    rows = [json.loads(line) for line in rows_path.read_text().splitlines()]
+    rows = [r for r in rows if r["bound"] is not None]
+    started = time.perf_counter()
+    if workers > 1:
+        from dask.distributed import Client, LocalCluster
+
+        with LocalCluster(n_workers=workers, threads_per_worker=1,
+                          processes=True) as cluster, Client(cluster) as client:
+            new = client.gather([client.submit(recheck_row, r, options, pure=False)
+                                 for r in rows])
+    else:
+        new = [recheck_row(r, options) for r in rows]
+    doc = summarise(new, time.perf_counter() - started)
+    doc["options"] = text
+    ratios = [r["bound"] / r["bound_default"] for r in new
+              if r["bound"] is not None and r["bound_default"]]
+    doc["bound_over_default_median"] = statistics.median(ratios)
+    doc["bound_over_default_min"] = min(ratios)
+    Path(out + ".json").write_text(json.dumps(doc, indent=1) + "\n")
+    text_md = markdown(doc).replace(
+        "# The certified bound, tried on simulated missions",
+        f"# The certified bound with `{text}`, re-checked on the same simulated missions\n\n"
+        f"Bound / default bound: median {doc['bound_over_default_median']:.3f}, least "
+        f"{doc['bound_over_default_min']:.3f}.")
+    Path(out + ".md").write_text(text_md)
+    print(text_md)
     return 0 if doc["violations"] == 0 else 1
 
 

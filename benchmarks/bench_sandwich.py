@@ -3,7 +3,8 @@
 Command: ``python -m benchmarks.bench_sandwich [--missions K] [--reuse-feasible] [--workers W]``.
 Writes ``reports/sandwich.md`` and ``reports/sandwich.json``. ``--reuse-feasible`` takes the
 team and routing rewards of the rows already in ``reports/sandwich.json`` (the simulations are
-deterministic) and recomputes only the certified bound, for a change to the bound alone.
+deterministic) and recomputes only the certified bound, for a change to the bound alone;
+``--families m4n16,m10n50`` runs only those families and keeps the other rows of the report.
 
 On the team families of the team-scale issue (`crh_opt.families`: ``m4n16``, ``m10n50``,
 ``m50n200``, area 20 sqrt(N/4), T = 400) each mission is simulated under the team formulation
@@ -31,9 +32,13 @@ ROOT = Path(__file__).resolve().parent.parent
 FAMILIES_RUN = {"m4n16": 10, "m10n50": 5, "m50n200": 5}
 FAST_ROUTING = {"m50n200": "routing:solution_limit=1,gls_solutions=0,neighbors=10"}
 TARGETS = {"m10n50": 1.3, "m50n200": 1.5}
-# Certified-bound options per family (none: the defaults run column generation to its gap
-# tolerance; at m50n200 that is about 100 pricing passes of 3 s each).
-CERTIFIED_OPTIONS: dict[str, dict[str, Any]] = {}
+# Certified-bound options per family. Finer helper rings and a larger ng memory tighten the
+# bound by about 4-5 % at m10n50 for about 3x the time (13 -> 38 s a mission); they were tried
+# against the 5,179 stored simulations of `benchmarks.bench_certified` (``--recheck``,
+# reports/certified_recheck.md). m50n200 keeps the defaults (about 100 pricing passes of 3 s
+# each already), and meets its target with them.
+FINE = {"helper_levels": "0.9/0.6/0.3/0.1/0.03", "ng_size": 4}
+CERTIFIED_OPTIONS: dict[str, dict[str, Any]] = {"m4n16": FINE, "m10n50": FINE}
 
 
 def run(family: str, seed: int, feasible: dict[str, float] | None = None) -> dict[str, Any]:
@@ -69,6 +74,7 @@ def run(family: str, seed: int, feasible: dict[str, float] | None = None) -> dic
             "routing": routing, "best_feasible": best,
             "certified": cert.bound, "simple": cert.info.get("simple"),
             "status": cert.status, "certified_s": cert.elapsed_s,
+            "certified_options": CERTIFIED_OPTIONS.get(family, {}),
             "iterations": cert.info.get("iterations"),
             "ratio": cert.bound / best if cert.bound is not None and best > 0 else None}
 
@@ -83,13 +89,25 @@ def main(argv: list[str] | None = None) -> int:
                     help="take the simulated rewards from the existing report's rows")
     ap.add_argument("--workers", type=int, default=1,
                     help="missions run in parallel (dask.distributed), one core each")
+    ap.add_argument("--families", default=None,
+                    help="comma-separated families to run; the other families' rows are "
+                         "kept from the existing report")
     args = ap.parse_args(argv)
-    old: dict[tuple[str, int], dict[str, float]] = {}
-    if args.reuse_feasible:
-        for r in json.loads(Path(args.out + ".json").read_text())["rows"]:
+    run_only = set(args.families.split(",")) if args.families else set(FAMILIES_RUN)
+    unknown = run_only - set(FAMILIES_RUN)
+    if unknown:
+        print(f"error: --families: unknown {', '.join(sorted(unknown))} (choose from "
+              f"{', '.join(FAMILIES_RUN)})", file=sys.stderr)
+        return 2
+    old: dict[tuple[str, int], dict[str, Any]] = {}
+    before: dict[str, Any] = {}
+    if args.reuse_feasible or args.families:
+        before = json.loads(Path(args.out + ".json").read_text())
+        for r in before["rows"]:
             old[(r["family"], r["seed"])] = r
     started = time.perf_counter()
-    tasks = [(fam, seed, old.get((fam, seed))) for fam, k in FAMILIES_RUN.items()
+    tasks = [(fam, seed, old.get((fam, seed)) if args.reuse_feasible else None)
+             for fam, k in FAMILIES_RUN.items() if fam in run_only
              for seed in range(args.missions or k)]
     if args.workers > 1:
         from dask.distributed import Client, LocalCluster
@@ -105,11 +123,18 @@ def main(argv: list[str] | None = None) -> int:
             rows = [futures[i].result() for i in range(len(tasks))]
     else:
         rows = [run(*t) for t in tasks]
+    rows += [r for (fam, _), r in old.items() if fam not in run_only]
+    rows.sort(key=lambda r: (list(FAMILIES_RUN).index(r["family"]), r["seed"]))
     for r in rows:
         print(f"{r['family']} {r['seed']}: best feasible {r['best_feasible']:.1f}, certified "
               f"{r['certified']:.1f} ({r['ratio']:.3f}, {r['certified_s']:.0f} s)")
     doc = summarise(rows, time.perf_counter() - started,
                     "python -m benchmarks.bench_sandwich " + " ".join(sys.argv[1:]))
+    kept = sorted({fam for fam, _ in old} - run_only, key=list(FAMILIES_RUN).index)
+    if kept:
+        # Where the kept rows come from: the earlier report's own command (or its source).
+        doc["kept"] = {"families": kept,
+                       "command": before.get("kept", {}).get("command") or before["command"]}
     Path(args.out + ".json").write_text(json.dumps(doc, indent=1) + "\n")
     Path(args.out + ".md").write_text(markdown(doc))
     print(markdown(doc))
@@ -130,15 +155,25 @@ def summarise(rows: list[dict[str, Any]], wall: float, command: str) -> dict[str
                          [r["simple"] / r["best_feasible"] for r in rs]),
                      "certified_s_median": statistics.median([r["certified_s"] for r in rs]),
                      "target": limit, "met": None if limit is None else med <= limit})
-    return {"command": command, "wall_s": wall, "families": fams, "rows": rows}
+    options = {f["family"]: CERTIFIED_OPTIONS.get(f["family"], {}) for f in fams}
+    for r in rows:
+        # Rows kept from a run with other options say so; the table names one set per family.
+        options[r["family"]] = r.get("certified_options", options[r["family"]])
+    return {"command": command, "wall_s": wall, "families": fams, "rows": rows,
+            "certified_options": options}
 
 
 def markdown(doc: dict[str, Any]) -> str:
     """The report."""
     lines = ["# Sandwich at team scale: best feasible against the certified bound", "",
-             f"Command: `{doc['command']}` ({doc['wall_s']:.0f} s).", "",
+             f"Command: `{doc['command']}` ({doc['wall_s']:.0f} s)."
+             + (f" Rows of {', '.join(doc['kept']['families'])} kept from "
+                f"`{doc['kept']['command']}`." if doc.get("kept") else ""), "",
              "Best feasible: the better of the team formulation and the routing policy, "
-             "simulated. Certified: `bounds.certified`, valid for every controller.", "",
+             "simulated. Certified: `bounds.certified`, valid for every controller; "
+             "options: " + "; ".join(
+                 f"{fam}: " + (", ".join(f"{k}={v}" for k, v in opts.items()) or "defaults")
+                 for fam, opts in doc.get("certified_options", {}).items()) + ".", "",
              "| family | missions | certified / best feasible, median | max | simple bound / "
              "best feasible | certified s (median) | target | met |",
              "|---|---|---|---|---|---|---|---|"]
