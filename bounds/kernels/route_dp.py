@@ -158,6 +158,19 @@ def _offer(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, layer: int, k: i
 
 
 @nb.njit(cache=True)
+def _helper_time(th: float, tl: float, tl_exact: float, earliest: float) -> float:
+    """The helper's visit time: its own arrival ``th``, no earlier than the lead's ``tl``.
+
+    The visit happens when both are there, and never before the helper's ``earliest``. When
+    the lead's flight is exact (``tl_exact`` finite, its time is the visit's) a helper that
+    would arrive after it cannot make the visit: -1 (visit times are never negative).
+    """
+    if th > tl_exact + TIME_SLACK * (1.0 + abs(th)):
+        return -1.0
+    return max(th, tl, earliest)
+
+
+@nb.njit(cache=True)
 def _first_visits(val: np.ndarray, tmin: np.ndarray, lam: np.ndarray, first_g: np.ndarray,
                   lead_t: np.ndarray, first_ok: np.ndarray, pos_t: np.ndarray,
                   pairs: np.ndarray, g0: float, dt: float, kind_max: int, kind_min: int) -> None:
@@ -338,10 +351,9 @@ def price(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndarray,
                                 else:
                                     th = t
                                     e2 = disk
-                                if th > tl_exact + TIME_SLACK * (1.0 + abs(th)):
-                                    # The lead's flight is exact: the helper cannot wait.
+                                th = _helper_time(th, tl, tl_exact, help_t[l_, q2])
+                                if th < 0.0:
                                     continue
-                                th = max(th, tl, help_t[l_, q2])
                                 s2 = _slot(th, g0, dt, kk)
                                 v2 = v + gmax[l_, q2, s2] - lam_l
                                 _offer(val, pred, tmin, layer + 1, l_, q2, e2, s2, v2, th, here)
@@ -573,9 +585,9 @@ def price_idle(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndar
                                         dh = -1.0
                                     e2 = disk_e
                                 th = t + ((dh - dstar[l_, q2]) / speeds[h] if dh >= 0.0 else 0.0)
-                                if th > tl_exact + TIME_SLACK * (1.0 + abs(th)):
+                                th = _helper_time(th, tl, tl_exact, help_t[l_, q2])
+                                if th < 0.0:
                                     continue
-                                th = max(th, tl, help_t[l_, q2])
                                 s2 = _slot(th, g0, dt, kk)
                                 v2 = v + gmax[l_, q2, s2] - lam_l
                                 f2 = e2 * ni + i2

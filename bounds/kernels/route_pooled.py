@@ -23,7 +23,7 @@ import math
 import numba as nb
 import numpy as np
 
-from bounds.kernels.route_dp import TIME_SLACK, _best_label, _offer, _slot
+from bounds.kernels.route_dp import _best_label, _helper_time, _offer, _slot
 
 NEG = -np.inf
 
@@ -263,10 +263,9 @@ def price_pooled(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.nd
                                 v1 = v + gmin[l_, 0, s1] - lam_l
                                 _offer(val, pred, tmin, layer + 1, l_, 0, f1, s1, v1, tl, here)
                                 th = t + ((dv[hi] - ds) / speed if dv[hi] >= 0.0 else 0.0)
-                                if th > tl_exact + TIME_SLACK * (1.0 + abs(th)):
-                                    # The lead's flight is exact: the helper cannot wait.
+                                th = _helper_time(th, tl, tl_exact, ht[hi])
+                                if th < 0.0:
                                     continue
-                                th = max(th, tl, ht[hi])
                                 s2 = _slot(th, g0, dt, kk)
                                 y[c] = l_
                                 f2 = _code(y, x, r, binom) * nm + mem2
