@@ -493,17 +493,16 @@ def _column_generation(model: StepModel, prob: _Problem, opts: RouteOptions,
     deadline = math.inf if opts.time_limit is None else started + opts.time_limit
     for _it in range(opts.max_iterations):
         tail = np.maximum(prob.ceiling - lam[:, None], 0.0).sum(axis=0)
-        args = (val, pred, tmin, lam, prob.gmax, prob.gmin, prob.first_g, prob.lead_t,
-                prob.help_t, prob.first_ok, prob.pos_t, prob.dist, prob.rd,
-                prob.fd, prob.start_d, prob.speeds, prob.pairs, prob.dstar,
-                prob.g0, prob.dt, tail)
         if pool:
             z, _layer, _idx = price_pooled(
                 val, pred, tmin, lam, prob.gmax, prob.gmin, prob.first_g, prob.lead_t,
                 prob.first_ok, prob.pos_t, prob.dist, prob.rd, prob.fd, prob.start_d,
                 float(prob.speeds[0]), prob.pairs, prob.dstar, prob.g0, prob.dt, tail, *tables)
         else:
-            z, _layer, _idx = price_idle(*args) if idle else price(*args)
+            z, _layer, _idx = (price_idle if idle else price)(
+                val, pred, tmin, lam, prob.gmax, prob.gmin, prob.first_g, prob.lead_t,
+                prob.help_t, prob.first_ok, prob.pos_t, prob.dist, prob.rd, prob.fd,
+                prob.start_d, prob.speeds, prob.pairs, prob.dstar, prob.g0, prob.dt, tail)
         bound = math.fsum(lam) + max(z, 0.0)
         history.append(bound)
         best = min(best, bound)
