@@ -31,6 +31,7 @@ import numpy as np
 
 import crh_opt
 from benchmarks import bench_grid
+from bounds.emerging import emerging_ceiling
 from crh_opt.controller import CRHController
 from crh_opt.families import get_family
 from crh_opt.fileio import atomic_write_text
@@ -134,6 +135,48 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "fallbacks": sum(runs[s].get("fallbacks", 0) for s in seeds),
                 "ratios": {b: _ratio_on_shared(runs, methods[b]) for b in bases},
             })
+    return out
+
+
+def emerging_headroom(rows: list[dict[str, Any]],
+                      summary: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per family with emerging targets: the causal ceiling against what the methods collect.
+
+    ``bounds.emerging`` bounds, in expectation over where the targets appear, what any causal
+    controller can collect from them. With the team's reward from the other targets kept, the
+    best mean ratio to the best baseline a controller could then reach is ``reach``; every
+    figure is a ratio to the best baseline's mean over the team's missions.
+    """
+    by: dict[str, dict[str, dict[int, dict[str, Any]]]] = defaultdict(lambda: defaultdict(dict))
+    for r in rows:
+        by[r["family"]][_label(r)][r["seed"]] = r
+    out = []
+    for s in summary:
+        fam = s["family"]
+        if s["method"] != "team" or "emerging" not in fam:
+            continue
+        team, base = by[fam]["team"], by[fam][s["best_baseline"]]
+        seeds = sorted(x for x in team if x in base)
+        family = get_family(fam)
+        ceilings = [emerging_ceiling(family.generate(x), family.area) for x in seeds]
+        mean = statistics.fmean
+        b = mean(base[x]["reward"] for x in seeds)
+        team_em = mean(team[x]["reward_emerging"] for x in seeds) / b
+        ceiling = mean(c.value for c in ceilings) / b
+        out.append({
+            "family": fam, "baseline": s["best_baseline"], "missions": len(seeds),
+            "team": mean(team[x]["reward"] for x in seeds) / b,
+            "team_emerging": team_em,
+            "baseline_emerging": mean(base[x]["reward_emerging"] for x in seeds) / b,
+            "ceiling": ceiling,
+            "hindsight": mean(c.hindsight for c in ceilings) / b,
+            "reach": mean(team[x]["reward"] for x in seeds) / b - team_em + ceiling,
+            # Share of the ceiling a controller keeping the team's other reward must collect
+            # from the emerging targets for a mean of 1.10x the baseline (> 1: impossible).
+            "share_for_1_10": ((1.10 - mean(team[x]["reward"] for x in seeds) / b + team_em)
+                               / ceiling if ceiling > 0 else None),
+            "ceiling_wall_s": sum(c.wall_time_s for c in ceilings),
+        })
     return out
 
 
@@ -334,7 +377,7 @@ def targets(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
     return out
 
 
-def reading(summary: list[dict[str, Any]]) -> str:
+def reading(summary: list[dict[str, Any]], headroom: list[dict[str, Any]]) -> str:
     """The report's reading notes, with this run's figures where they quote one."""
 
     def ratio(fam: str, base: str | None = None) -> str:
@@ -348,6 +391,21 @@ def reading(summary: list[dict[str, Any]]) -> str:
         return "-" if v is None else f"{v:.2f}"
 
     ef = ("m4n16-emerging-failures", "m10n50-emerging-failures")
+    room = {h["family"]: h for h in headroom}
+
+    def reach(fam: str) -> str:
+        h = room.get(fam)
+        return "-" if h is None else (f"{h['reach']:.3f} (team {h['team']:.3f}; from emerging "
+                                      f"targets {h['team_emerging']:.3f} of a ceiling "
+                                      f"{h['ceiling']:.3f})")
+
+    def share(fam: str) -> str:
+        h = room.get(fam)
+        return "-" if h is None or h["share_for_1_10"] is None else f"{h['share_for_1_10']:.0%}"
+
+    def got(fam: str) -> str:
+        h = room.get(fam)
+        return "-" if h is None or not h["ceiling"] else f"{h['team_emerging'] / h['ceiling']:.0%}"
     return f"""## Reading these numbers
 
 - At m50n200 the routing policy's default search (1000 descent solutions, then guided local
@@ -363,6 +421,15 @@ def reading(summary: list[dict[str, Any]]) -> str:
   baseline; the gain is the team plan's, as on the families without events. Against the
   assignment policy (the old baseline) it is {ratio(ef[0], "assignment")} and
   {ratio(ef[1], "assignment")} (paired means).
+- How much an anticipating controller could add is bounded (`bounds.emerging`, table
+  *Emerging targets* above): a target that appears at a uniform random place cannot, in
+  expectation, be worth more to a causal controller than its ceiling, which assumes idle pairs
+  spread ideally over the area at every appearance. Keeping the team's reward from the other
+  targets and collecting every emerging target's full ceiling would reach {reach(ef[0])} at
+  m4n16 and {reach(ef[1])} at m10n50, as ratios to the best baseline's mean. So 1.10 asks a
+  controller that keeps that reward to collect {share(ef[0])} and {share(ef[1])} of the
+  ceiling from the emerging targets (the team collects {got(ef[0])} and {got(ef[1])}), while
+  flying the other targets' routes.
 - Ratios to the exhaustive-search bound above 1 are possible: that bound is the paper's step
   model (approximate), not a bound on the simulator's exact model.
 """
@@ -370,7 +437,7 @@ def reading(summary: list[dict[str, Any]]) -> str:
 
 def markdown(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
              solvers: list[dict[str, Any]], checks: list[tuple[str, str, bool]],
-             command: str) -> str:
+             command: str, headroom: list[dict[str, Any]]) -> str:
     """The report."""
     f = lambda v, d=3: "-" if v is None else f"{v:.{d}f}"  # noqa: E731
     lines = [
@@ -423,7 +490,23 @@ def markdown(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
         lines.append(f"| {r['formulation']} | {r['family']} | {r['solver']} | {opts} | "
                      f"{r['missions']} | {r['mean_reward']:.2f} | "
                      f"{100 * r['loss_vs_best']:.2f} % |")
-    lines += ["", reading(summary), "![P_k time and reward](scale.png)", ""]
+    lines += ["", "## Emerging targets: the causal ceiling", "",
+              "Ratios to the best baseline's mean reward over the same missions. *ceiling*: "
+              "`bounds.emerging`, the most any causal controller can expect from the emerging "
+              "targets; *hindsight*: their value at the instant they appear (what knowing "
+              "where they appear could give); *reach*: the team's reward with its emerging "
+              "part replaced by the ceiling; *for 1.10*: the share of the ceiling that a "
+              "controller keeping the team's other reward must collect for 1.10x the baseline.",
+              "",
+              "| family | baseline | missions | team | team from emerging | baseline from "
+              "emerging | ceiling | hindsight | reach | for 1.10 |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for h in headroom:
+        lines.append(f"| {h['family']} | {h['baseline']} | {h['missions']} | {h['team']:.3f} | "
+                     f"{h['team_emerging']:.3f} | {h['baseline_emerging']:.3f} | "
+                     f"{h['ceiling']:.3f} | {h['hindsight']:.3f} | {h['reach']:.3f} | "
+                     f"{f(h['share_for_1_10'], 2)} |")
+    lines += ["", reading(summary, headroom), "![P_k time and reward](scale.png)", ""]
     return "\n".join(lines)
 
 
@@ -440,6 +523,7 @@ def main(argv: list[str] | None = None) -> int:
     Path(args.sweep).parent.mkdir(parents=True, exist_ok=True)
     rows = quality(args.quick, args.workers, Path(args.sweep))
     summary = summarise(rows)
+    headroom = emerging_headroom(rows, summary)
     timing = [pk_times("recommended", None, "m2n4", 5)]
     for fam, n in TIMING:
         timing.append(pk_times("team", None, fam, n))
@@ -458,12 +542,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'MET    ' if ok else 'NOT MET'} {what}: {val}")
     out = Path(args.out)
     doc = {"command": command, "code_version": code_version(), "summary": summary,
+           "emerging_headroom": headroom,
            "timing": timing, "solvers": solvers, "peak_memory_mb": memory,
            "grid_vs_factorised_loop": {k: v for k, v in grid.items() if k != "rows"},
            "targets": [{"target": w, "measured": v, "met": ok} for w, v, ok in checks],
            "resource_maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
     atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1) + "\n")
-    atomic_write_text(out.with_suffix(".md"), markdown(summary, timing, solvers, checks, command))
+    atomic_write_text(out.with_suffix(".md"), markdown(summary, timing, solvers, checks, command,
+                                                           headroom))
     plot(timing, summary, out.with_suffix(".png"))
     print(f"wrote {out}.md, .json, .png")
     return 0

@@ -394,11 +394,15 @@ def run_task(task: Task) -> dict[str, Any]:
         # A partial mission is not a row: a resumed sweep must run it again.
         raise KeyboardInterrupt
     wall = time.perf_counter() - started
+    late = {t.id for t in sc.targets if t.appears_at > 0.0}
     row: dict[str, Any] = {
         "family": task.family, "scenario": sc.name, "seed": task.seed, "solver": task.solver,
         "solver_options": dict(task.solver_options), "formulation": task.formulation,
         "policy": task.policy, "vehicles": len(sc.vehicles), "targets": len(sc.targets),
-        "reward": result.total_reward, "completion_time": result.completion_time,
+        "reward": result.total_reward,
+        # Of which from targets that appeared after the start (bounds.emerging bounds it).
+        "reward_emerging": sum(c.reward for c in result.captures if c.target in late),
+        "completion_time": result.completion_time,
         "end_time": result.end_time, "end_reason": result.end_reason,
         "problems_solved": result.problems_solved, "fallbacks": result.fallbacks,
         "solve_time_s": result.solve_time_s,

@@ -7,9 +7,10 @@ step's plan (`crh_opt.teamplan.plan_routes`: bounded by work, deterministic), an
 The objective of P_k is then the rollout value (`crh_opt.teamplan.rollout_values`): the expected
 reward captured while flying the headings for h_k, exactly as the simulator counts it, plus the
 value of following the plan from the state reached. A heading set that flies every vehicle at
-its team's next target scores the plan's own value whenever nobody reaches a disk within h_k
-(sequential consistency, `crh_opt.teamplan`), so the best heading set found among candidates
-that include those headings never scores below the plan: the rollout improves on its base plan.
+the next target of its team's route it is used for scores the plan's own value whenever nobody
+reaches a disk within h_k (sequential consistency, `crh_opt.teamplan`), so the best heading set
+found among candidates that include those headings never scores below the plan: the rollout
+improves on its base plan.
 """
 
 from __future__ import annotations
@@ -74,7 +75,7 @@ class TeamContext:
         return rollout_values(self.arrays, self.plan.teams, self.plan.routes, headings, self.step)
 
     def plan_headings(self, fallback: np.ndarray) -> np.ndarray:
-        """Headings that fly every vehicle at its team's next target (the base policy).
+        """Headings that fly every vehicle at its next target under the plan (the base policy).
 
         Parameters
         ----------

@@ -18,12 +18,15 @@ within d*, the helpers being the b_j - 1 other members ready first, member i rea
 has exactly b_j). So the capture is at ``tau = max(a_l, max_{helpers} c_i)`` and is worth
 ``R_j(tau) * min_{helpers} p_max_j(l, i)``; a team of fewer than b_j members (one member, say)
 captures on arrival, ``tau = a_l``, worth ``R_j(tau) * single_p_min_j``. A capture at or after
-the target's disappearance (``vanish``) is worth 0 (the members still go there). Spare members
-(a third member of a pair's team, which the simulator's capture does not need) fly to y_j as
-well and are available from max(a_i, tau). A capture with ``tau > T``
-(``mission_time``) is worth 0 and the route stops counting there (later captures would be later
-still). After a capture every member is at y_j, available from ``max(a_i, tau)`` (the lead from
-tau), and the next target's leg starts from there. The plan value is the sum over teams of these
+the target's disappearance (``vanish``) is worth 0 (the members still go there). *Spare members*
+(a team of more than b_j members, such as the odd vehicle out joining a pair, or a team formed
+for a larger b_j elsewhere on its route) do not go: the visit uses the lead and its b_j - 1
+helpers only, and every other member stays where it is, available as before, so that it flies
+straight on to the first later visit it is used for (with three vehicles left, two capture
+while the third goes ahead: leapfrogging, instead of a third vehicle trailing its pair). A
+capture with ``tau > T`` (``mission_time``) is worth 0 and the route stops counting there.
+After a capture the members it used are at y_j, available from ``max(a_i, tau)`` (the lead
+from tau), and their next leg starts from there. The plan value is the sum over teams of these
 route values; teams do not interact (no shared targets, no accidental entries; `rollout_values`
 accounts for entries during its first step only). The model is optimistic against the
 simulator in two small ways: a helper "within d*" is at d* from the disk's boundary (d* + s_j from
@@ -66,15 +69,18 @@ their headings whatever is captured, so each capture instant is the target's ear
 the captures are independent. Then the plan is followed from the reached positions, every
 member available at ``time + step``, along the routes without the targets captured in the step.
 
-*Sequential consistency.* If every vehicle of a team with a non-empty route heads straight for
-its team's next target (`TeamPlan.next_targets`), no vehicle enters any disk during the step
-(in particular each such vehicle's distance to its next disk exceeds V_i * step, so nobody
-arrives or waits within the step) and ``time + step <= T``, then every member's arrival time
-a_i at the next target is unchanged, hence so is the rest of the plan: the rollout value equals
-`plan_value` up to rounding. So a candidate set containing these headings has a best rollout
-value at least the plan value (up to rounding). When a vehicle does reach its next disk within
-the step, the rollout counts the capture on entry, with the helper where it is then, not after
-waiting, and may be lower.
+*Sequential consistency.* If every vehicle heads straight for the first target of its team's
+route it is used for (`member_targets`: the team's next target, for a team of at most b_j), no
+vehicle enters any disk during the step (in particular each such vehicle's distance to its
+next disk exceeds V_i * step, so nobody arrives or waits within the step) and
+``time + step <= T``, then every member's arrival time a_i at the visit it flies to is
+unchanged, hence so is the rest of the plan, provided the helpers chosen at each visit stay
+the same (always so in a team of at most b_j; for a spare, flying on changes its arrival at the
+visits it skips, which a large enough change could make it a helper there): the rollout value
+equals `plan_value` up to rounding. So a candidate set containing these headings has a best
+rollout value at least the plan value (up to rounding). When a vehicle does reach its next disk
+within the step, the rollout counts the capture on entry, with the helper where it is then, not
+after waiting, and may be lower.
 """
 
 from __future__ import annotations
@@ -276,7 +282,7 @@ class TeamPlan:
         return row[row >= 0]
 
     def next_targets(self) -> np.ndarray:
-        """The target each vehicle heads for next (its team's first target), -1 if none.
+        """Each vehicle's team's first target, -1 if none (a spare may skip it: `member_targets`).
 
         Returns
         -------
@@ -412,9 +418,10 @@ def plan_value(arrays: TeamArrays, teams: np.ndarray, routes: np.ndarray) -> flo
     r = _routes_for(routes, members.shape[0], a.y.shape[0])
     skip = np.zeros(a.y.shape[0], dtype=np.bool_)
     model = kern.team_tables(a, members, nmem, r, False)
-    times = np.empty(members.shape[1])
+    w = members.shape[1]
     return float(kern.plan_value_kernel(a, a.positions, a.time, members, nmem, r, skip, model,
-                                        times))
+                                        np.empty(w), np.empty(w, dtype=np.int64), np.empty(w),
+                                        np.empty((1, 0), dtype=np.int64)))
 
 
 def _routes_for(routes: ArrayLike | None, k: int, n: int | None = None) -> np.ndarray:
@@ -559,7 +566,7 @@ def rollout_values(
 def plan_headings(
     arrays: TeamArrays, plan: TeamPlan, fallback: ArrayLike | None = None
 ) -> np.ndarray:
-    """Headings pointing every vehicle at its team's next target.
+    """Headings pointing every vehicle at the next target it is used for (`member_targets`).
 
     Parameters
     ----------
@@ -577,12 +584,37 @@ def plan_headings(
     """
     m = arrays.positions.shape[0]
     out = np.zeros(m) if fallback is None else np.array(fallback, dtype=float).reshape(m)
-    nxt = plan.next_targets()
+    nxt = member_targets(arrays, plan)
     for i in range(min(m, nxt.size)):
         if nxt[i] >= 0:
             d = np.asarray(arrays.y[nxt[i]], dtype=float) - arrays.positions[i]
             out[i] = math.atan2(d[1], d[0])
     return out
+
+
+def member_targets(arrays: TeamArrays, plan: TeamPlan) -> np.ndarray:
+    """The target each vehicle heads for next under the plan, -1 if none.
+
+    In a team of at most b_j members that is the team's next target (`TeamPlan.next_targets`);
+    a spare member of a larger team heads for the first target of the route it is used for
+    (the value model's spare rule).
+
+    Parameters
+    ----------
+    arrays : TeamArrays
+        The problem.
+    plan : TeamPlan
+        The plan.
+
+    Returns
+    -------
+    numpy.ndarray
+        (M,) int64 local target indices.
+    """
+    a = _normalized(arrays)
+    t = _i64_2d(plan.teams)
+    r = _routes_for(plan.routes, t.shape[0], a.y.shape[0])
+    return np.asarray(kern.member_targets(a, t, r))
 
 
 def remap_routes(

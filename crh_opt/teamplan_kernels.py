@@ -151,20 +151,24 @@ def start_legs(A: TeamArrays, inv: np.ndarray) -> np.ndarray:
 
 @hot
 def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarray, nm: int,
-              loc: int, times: np.ndarray, seq: np.ndarray, n: int,
-              skip: np.ndarray) -> tuple[float, bool]:
-    """Team k visits ``seq[:n]`` in order from state (loc, times): returns (value, still counting).
+              locs: np.ndarray, times: np.ndarray, arr: np.ndarray, seq: np.ndarray, n: int,
+              skip: np.ndarray, first: np.ndarray) -> tuple[float, bool]:
+    """Team k visits ``seq[:n]`` in order from state (locs, times): returns (value, counting).
 
-    ``loc < 0``: member m starts from ``pos[members[k, m]]``, else all are at y[loc];
-    ``times[m]`` is when member m is available, updated in place. Stops at a -1 or at the first
-    capture after T (the flag is then False and ``times`` holds that visit's arrivals). Targets
-    with ``skip[j]`` set are passed over (the rollout's in-step captures). The model's ``leg0``
-    and ``dd`` (when they have rows) are lookups of the very same numbers as computed here.
+    Member m is at ``pos[members[k, m]]`` if ``locs[m] < 0``, else at y[locs[m]], and is
+    available from ``times[m]``; both are updated in place for the members a visit uses (every
+    member when the team has at most b_j, else the lead and its b_j - 1 helpers: a spare stays
+    where it is, free for a later visit). ``arr`` is a work array of ``nm`` entries. Stops at a
+    -1 or at the first capture after T (the flag is then False). Targets with ``skip[j]`` set
+    are passed over (the rollout's in-step captures). If ``first`` has entries, ``first[m]``
+    (-1 on entry) is set to the first target member m is used for. The model's ``leg0`` and
+    ``dd`` (when they have rows) are lookups of the very same numbers as computed here.
 
     This is the one implementation of a visit (module docstring of `crh_opt.teamplan`); it is
     written out in one loop because a call per visit costs more than the visit in numba.
     """
     wait, prob, inv, leg0, dd, rp, ysz, need = model
+    record = first.shape[0] > 0
     total = 0.0
     for q in range(n):
         j = seq[q]
@@ -174,36 +178,32 @@ def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarr
             continue
         lead = 0
         best = INF
-        if loc >= 0:
-            if dd.shape[0] > 0:
-                d = dd[loc, j]
-            else:
-                dx = ysz[loc, 0] - ysz[j, 0]
-                dy = ysz[loc, 1] - ysz[j, 1]
-                d = max(math.sqrt(dx * dx + dy * dy) - ysz[j, 2], 0.0)
-            for m in range(nm):
-                a = times[m] + d * inv[members[k, m]]
-                times[m] = a
-                if a < best:
-                    best = a
-                    lead = m
-        else:
-            for m in range(nm):
-                i = members[k, m]
-                if leg0.shape[0] > 0:
-                    leg = leg0[i, j]
+        for m in range(nm):
+            i = members[k, m]
+            loc = locs[m]
+            if loc >= 0:
+                if dd.shape[0] > 0:
+                    leg = dd[loc, j] * inv[i]
                 else:
-                    dx = pos[i, 0] - ysz[j, 0]
-                    dy = pos[i, 1] - ysz[j, 1]
+                    dx = ysz[loc, 0] - ysz[j, 0]
+                    dy = ysz[loc, 1] - ysz[j, 1]
                     leg = max(math.sqrt(dx * dx + dy * dy) - ysz[j, 2], 0.0) * inv[i]
-                a = times[m] + leg
-                times[m] = a
-                # Members are ascending: a strict < leaves lead ties to the lowest index.
-                if a < best:
-                    best = a
-                    lead = m
+            elif leg0.shape[0] > 0:
+                leg = leg0[i, j]
+            else:
+                dx = pos[i, 0] - ysz[j, 0]
+                dy = pos[i, 1] - ysz[j, 1]
+                leg = max(math.sqrt(dx * dx + dy * dy) - ysz[j, 2], 0.0) * inv[i]
+            a = times[m] + leg
+            arr[m] = a
+            # Members are ascending: a strict < leaves lead ties to the lowest index.
+            if a < best:
+                best = a
+                lead = m
         tau = best
         nd = need[j]
+        spares = nm > nd and nm > 1
+        used = 0
         if nm == 1 or nm < nd:
             # Too few members: the lead captures on arrival with single p_min (the diagonal).
             p = prob[k, j, lead, lead]
@@ -212,26 +212,29 @@ def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarr
             p = INF
             for m in range(nm):
                 if m != lead:
-                    c = times[m] - wait[k, j, lead, m]
+                    c = arr[m] - wait[k, j, lead, m]
                     if c > tau:
                         tau = c
                     if prob[k, j, lead, m] < p:
                         p = prob[k, j, lead, m]
         else:
             # Spare members: the lead waits for the nd - 1 members ready first (ties to the
-            # lower slot); the capture's p is the least p_max among them.
+            # lower slot); the capture's p is the least p_max among them. ``used`` marks the
+            # lead and those helpers (one bit per slot).
             p = INF
+            used = 1 << lead
             for m in range(nm):
                 if m == lead:
                     continue
-                c = times[m] - wait[k, j, lead, m]
+                c = arr[m] - wait[k, j, lead, m]
                 rank = 0
                 for m2 in range(nm):
                     if m2 != lead and m2 != m:
-                        c2 = times[m2] - wait[k, j, lead, m2]
+                        c2 = arr[m2] - wait[k, j, lead, m2]
                         if c2 < c or (c2 == c and m2 < m):
                             rank += 1
                 if rank < nd - 1:
+                    used |= 1 << m
                     if c > tau:
                         tau = c
                     if prob[k, j, lead, m] < p:
@@ -239,40 +242,70 @@ def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarr
         if tau > T:
             return total, False
         for m in range(nm):
-            if times[m] < tau:
-                times[m] = tau
+            if spares and not (used >> m) & 1:
+                continue
+            times[m] = max(arr[m], tau)
+            locs[m] = j
+            if record and first[m] < 0:
+                first[m] = j
         # A target gone by the capture (disappears_at) is worth nothing; the route goes on.
         r = 0.0 if tau >= rp[j, 4] else reward_scalar(tau, rp[j, 0], rp[j, 1], rp[j, 2],
                                                       rp[j, 3])
         total += r * p
-        loc = j
     return total, True
 
 
 @hot
 def plan_value_kernel(A: TeamArrays, pos: np.ndarray, t0: float, members: np.ndarray,
                       nmem: np.ndarray, routes: np.ndarray, skip: np.ndarray, model: Model,
-                      times: np.ndarray) -> float:
+                      times: np.ndarray, locs: np.ndarray, arr: np.ndarray,
+                      first: np.ndarray) -> float:
     """Sum over teams of the route values, every member at ``pos`` available at ``t0``.
 
-    ``times`` is a work array of at least ``members.shape[1]`` entries.
+    ``times``, ``locs`` and ``arr`` are work arrays of at least ``members.shape[1]`` entries.
+    ``first`` is (1, 0), or (K, width) and -1 on entry: then ``first[k, m]`` is set to the
+    first target member m of team k is used for (`seq_value`).
     """
     total = 0.0
+    record = first.shape[1] > 0
     for k in range(members.shape[0]):
         nm = nmem[k]
         if nm == 0:
             continue
         times[:nm] = t0
-        v, _ok = seq_value(A.mission_time, model, pos, k, members, nm, -1, times, routes[k],
-                           routes.shape[1], skip)
+        locs[:nm] = -1
+        v, _ok = seq_value(A.mission_time, model, pos, k, members, nm, locs, times, arr,
+                           routes[k], routes.shape[1], skip, first[k if record else 0])
         total += v
     return total
 
 
+@nb.njit(cache=True)
+def member_targets(A: TeamArrays, teams: np.ndarray, routes: np.ndarray) -> np.ndarray:
+    """The first target of its team's route each vehicle is used for, -1 if none, (M,).
+
+    Every member of a team of at most b_j goes to each of its targets; in a larger team a spare
+    skips the visits it is not needed for and heads for the first one it is (`seq_value`).
+    """
+    members, nmem = compact_teams(teams)
+    model = team_tables(A, members, nmem, routes, False)
+    w = members.shape[1]
+    first = np.full((members.shape[0], max(w, 1)), -1, dtype=np.int64)
+    plan_value_kernel(A, A.positions, A.time, members, nmem, routes,
+                      np.zeros(A.y.shape[0], dtype=np.bool_), model, np.empty(w),
+                      np.empty(w, dtype=np.int64), np.empty(w), first)
+    out = np.full(A.positions.shape[0], -1, dtype=np.int64)
+    for k in range(members.shape[0]):
+        for m in range(nmem[k]):
+            out[members[k, m]] = first[k, m]
+    return out
+
+
 # ------------------------------------------------------------------------------------------
-# Local search. S = (members, nmem, routes, lens, pre_t, pre_v, pre_ok, model, where, at, nbr)
-# and Wk = (times, one, scratch, scratch2, noskip, evals). pre_*[k, q] is route k's state
-# after its first q visits: member times, value so far, and whether the route still counts;
+# Local search. S = (members, nmem, routes, lens, pre_t, pre_v, pre_ok, model, where, at, nbr,
+# pre_l) and Wk = (times, one, scratch, scratch2, noskip, evals, locs, arr, none). pre_*[k, q]
+# is route k's state after its first q visits: member times, value so far, whether the route
+# still counts, and member locations (pre_l: the target each member is at, -1 at its start);
 # where[j], at[j] locate target j (route, position; where = -1 if unrouted); nbr[j] lists the
 # targets nearest to j, which restrict the moves between routes (granular neighbourhoods).
 # ------------------------------------------------------------------------------------------
@@ -282,22 +315,24 @@ def plan_value_kernel(A: TeamArrays, pos: np.ndarray, t0: float, members: np.nda
 def _refresh(A: TeamArrays, S: State, Wk: State, k: int) -> None:
     """Recompute the prefix states of route k."""
     members, nmem, routes, lens, pre_t, pre_v, pre_ok, model = S[:8]
-    times, noskip = Wk[0], Wk[4]
+    pre_l = S[11]
+    times, noskip, locs, arr, none = Wk[0], Wk[4], Wk[6], Wk[7], Wk[8]
     nm = nmem[k]
     times[:nm] = A.time
+    locs[:nm] = -1
     _copy(pre_t[k, 0], 0, times, 0, nm)
+    _copy(pre_l[k, 0], 0, locs, 0, nm)
     pre_v[k, 0] = 0.0
     pre_ok[k, 0] = True
-    loc = -1
     total = 0.0
     ok = True
     for q in range(lens[k]):
         if ok:
-            v, ok = seq_value(A.mission_time, model, A.positions, k, members, nm, loc, times,
-                              routes[k, q:], 1, noskip)
+            v, ok = seq_value(A.mission_time, model, A.positions, k, members, nm, locs, times,
+                              arr, routes[k, q:], 1, noskip, none)
             total += v
-            loc = routes[k, q]
         _copy(pre_t[k, q + 1], 0, times, 0, nm)
+        _copy(pre_l[k, q + 1], 0, locs, 0, nm)
         pre_v[k, q + 1] = total
         pre_ok[k, q + 1] = ok
 
@@ -306,16 +341,17 @@ def _refresh(A: TeamArrays, S: State, Wk: State, k: int) -> None:
 def _eval_from(A: TeamArrays, S: State, Wk: State, k: int, q: int, seq: np.ndarray,
                n: int) -> float:
     """Value of route k changed from position q on: its first q visits, then ``seq[q:n]``."""
-    members, nmem, routes, _lens, pre_t, pre_v, pre_ok, model = S[:8]
-    times, noskip, evals = Wk[0], Wk[4], Wk[5]
+    members, nmem, _routes, _lens, pre_t, pre_v, pre_ok, model = S[:8]
+    pre_l = S[11]
+    times, noskip, evals, locs, arr, none = Wk[0], Wk[4], Wk[5], Wk[6], Wk[7], Wk[8]
     evals[0] += 1
     if not pre_ok[k, q]:
         return pre_v[k, q]
     nm = nmem[k]
     _copy(times, 0, pre_t[k, q], 0, nm)
-    loc = routes[k, q - 1] if q > 0 else -1
-    v, _ok = seq_value(A.mission_time, model, A.positions, k, members, nm, loc, times, seq[q:],
-                       n - q, noskip)
+    _copy(locs, 0, pre_l[k, q], 0, nm)
+    v, _ok = seq_value(A.mission_time, model, A.positions, k, members, nm, locs, times, arr,
+                       seq[q:], n - q, noskip, none)
     return pre_v[k, q] + v
 
 
@@ -327,14 +363,15 @@ def _visit_gain(A: TeamArrays, S: State, Wk: State, k: int, q: int, x: int) -> f
     capture-offset slack (the next leg starts at y[x], not at its disk) and lead-dependent
     p_max; the bound only decides which insertions are evaluated exactly.
     """
-    members, nmem, routes, _lens, pre_t, _pre_v, _pre_ok, model = S[:8]
-    times, one, noskip = Wk[0], Wk[1], Wk[4]
+    members, nmem, _routes, _lens, pre_t, _pre_v, _pre_ok, model = S[:8]
+    pre_l = S[11]
+    times, one, noskip, locs, arr, none = Wk[0], Wk[1], Wk[4], Wk[6], Wk[7], Wk[8]
     nm = nmem[k]
     _copy(times, 0, pre_t[k, q], 0, nm)
-    loc = routes[k, q - 1] if q > 0 else -1
+    _copy(locs, 0, pre_l[k, q], 0, nm)
     one[0] = x
-    v, _ok = seq_value(A.mission_time, model, A.positions, k, members, nm, loc, times, one, 1,
-                       noskip)
+    v, _ok = seq_value(A.mission_time, model, A.positions, k, members, nm, locs, times, arr,
+                       one, 1, noskip, none)
     return v
 
 
@@ -453,10 +490,12 @@ def local_search(A: TeamArrays, teams: np.ndarray, warm: np.ndarray, passes: int
     pre_t = np.zeros((kk, n + 2, w))
     pre_v = np.zeros((kk, n + 2))
     pre_ok = np.zeros((kk, n + 2), dtype=np.bool_)
-    S = (members, nmem, routes, lens, pre_t, pre_v, pre_ok, model, where, at, nbr)
+    pre_l = np.full((kk, n + 2, w), -1, dtype=np.int64)
+    S = (members, nmem, routes, lens, pre_t, pre_v, pre_ok, model, where, at, nbr, pre_l)
     Wk = (np.empty(w), np.empty(1, dtype=np.int64), np.full(n + 1, -1, dtype=np.int64),
           np.full(n + 1, -1, dtype=np.int64), np.zeros(n, dtype=np.bool_),
-          np.zeros(1, dtype=np.int64))
+          np.zeros(1, dtype=np.int64), np.empty(w, dtype=np.int64), np.empty(w),
+          np.empty(0, dtype=np.int64))
     for k in range(kk):
         if nmem[k] > 0:
             _refresh(A, S, Wk, k)
@@ -939,6 +978,9 @@ def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, heading
     vel = np.empty((m, 2))
     reached = np.empty((m, 2))
     times = np.empty(members.shape[1])
+    locs = np.empty(members.shape[1], dtype=np.int64)
+    arr = np.empty(members.shape[1])
+    none = np.empty((1, 0), dtype=np.int64)
     hdist = np.empty(m)
     htime = np.empty(m)
     t_end = A.time + step
@@ -1013,7 +1055,7 @@ def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, heading
         cont = 0.0
         if t_end <= A.mission_time:
             cont = plan_value_kernel(A, reached, t_end, members, nmem, routes, captured, model,
-                                     times)
+                                     times, locs, arr, none)
         out[b] = instep + cont
         for c in range(ntouched):
             j = touched[c]

@@ -20,7 +20,9 @@ from crh_opt.simulator import run_mission
 from crh_opt.state import MissionState
 from crh_opt.teamplan import (
     TeamArrays,
+    TeamPlan,
     form_teams,
+    member_targets,
     plan_headings,
     plan_routes,
     plan_value,
@@ -94,7 +96,8 @@ def reference_value(a: TeamArrays, teams: np.ndarray, routes: np.ndarray) -> flo
                 break
             r = float(reward(tau, a.r_max[j], a.deadline[j], a.alpha[j], a.beta[j]))
             total += r * p
-            for i in mem:
+            # A spare (a member beyond the b_j the capture needs) stays where it is.
+            for i in mem if len(mem) <= need else [lead, *helpers]:
                 avail[i] = max(arrive[i], tau)
                 pos[i] = np.asarray(a.y[j], dtype=float)
     return total
@@ -492,6 +495,36 @@ def test_form_teams_keeps_previous_and_regroups_broken_teams() -> None:
     nearest = min((0, 1), key=lambda k: min(math.dist(pos[0], pos[i])
                                             for i in ((1, 4), (2, 3))[k]))
     assert 0 in rows[nearest]
+
+
+def _three_on_a_line() -> TeamArrays:
+    """A and B near target 0, C near target 1: unit speeds, d* = 2, p_max = 1, s = 0.1."""
+    n, m = 2, 3
+    return TeamArrays(
+        positions=np.array([[0.0, 0.0], [1.0, 0.0], [20.0, 0.0]]), speeds=np.ones(m),
+        time=0.0, mission_time=200.0, y=np.array([[5.0, 0.0], [20.0, 10.0]]),
+        r_max=np.array([50.0, 60.0]), deadline=np.array([100.0, 100.0]),
+        alpha=np.array([0.5, 0.5]), beta=np.array([0.1, 0.1]), size=np.full(n, 0.1),
+        d_star=np.full((n, m, m), 2.0), p_max=np.ones((n, m, m)), p_min=np.zeros((n, m, m)),
+        decay=np.full((n, m, m), 2.0), single_p_min=np.zeros(n), need=np.full(n, 2),
+        vanish=np.full(n, np.inf))
+
+
+def test_spare_member_goes_ahead() -> None:
+    """Known answer: a team of three visiting [0, 1]. B leads target 0 at 3.9 with helper A
+    (ready at 4.9 - 2); C, not needed there, flies from its start straight to target 1 (at
+    9.9), where B, now ready first (3.9 + |y0 - y1| - 0.1 - 2), helps. So the second capture is
+    at 3.9 + sqrt(325) - 2.1, not after C has trailed its pair to target 0; C heads for target
+    1 (straight up), A and B for target 0."""
+    a = _three_on_a_line()
+    teams, routes = np.array([[0, 1, 2]]), np.array([[0, 1]])
+    t0, t1 = 3.9, 3.9 + math.sqrt(325.0) - 2.1
+    want = 50.0 * (1 - 0.5 * t0 / 100.0) + 60.0 * (1 - 0.5 * t1 / 100.0)
+    assert close(plan_value(a, teams, routes), want)
+    assert close(reference_value(a, teams, routes), want)
+    plan = TeamPlan(teams=teams, routes=routes, value=want, evaluations=0)
+    assert member_targets(a, plan).tolist() == [0, 0, 1]
+    assert np.allclose(plan_headings(a, plan), [0.0, 0.0, math.pi / 2])
 
 
 def test_form_teams_of_three() -> None:
