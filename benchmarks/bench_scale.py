@@ -377,6 +377,11 @@ def targets(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
     return out
 
 
+def _share(v: float | None) -> str:
+    """A share of the ceiling, or ``met`` when the team is already at 1.10x without more."""
+    return "-" if v is None else ("met" if v <= 0 else f"{v:.2f}")
+
+
 def reading(summary: list[dict[str, Any]], headroom: list[dict[str, Any]]) -> str:
     """The report's reading notes, with this run's figures where they quote one."""
 
@@ -505,7 +510,7 @@ def markdown(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
         lines.append(f"| {h['family']} | {h['baseline']} | {h['missions']} | {h['team']:.3f} | "
                      f"{h['team_emerging']:.3f} | {h['baseline_emerging']:.3f} | "
                      f"{h['ceiling']:.3f} | {h['hindsight']:.3f} | {h['reach']:.3f} | "
-                     f"{f(h['share_for_1_10'], 2)} |")
+                     f"{_share(h['share_for_1_10'])} |")
     lines += ["", reading(summary, headroom), "![P_k time and reward](scale.png)", ""]
     return "\n".join(lines)
 
