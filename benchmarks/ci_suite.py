@@ -23,10 +23,11 @@ loop, single-threaded) measured right before it: a shared machine's speed drifts
 (one fresh-clone run measured the reference 1.6x faster at its start than at its end), and an
 adjacent reference cancels that drift where one measured at the start cannot. The run fails when
 a ratio exceeds ``TIME_LIMIT`` (1.5) times its baseline ratio. Timings shorter than
-``MIN_GATED`` times the reference (one reference, ~50 ms) are recorded but not gated: on this
-class of shared machine a single 20-40 ms mission's ratio varies by more than 1.5x between
-back-to-back runs, while the per-formulation and per-method totals (7-8 references) stay within
-a few percent, so the gate holds the totals and the longer computations.
+``MIN_GATED`` times the reference (four references, ~200 ms) are recorded but not gated: on this
+class of shared machine a single mission's ratio of 1-4 references varied by up to 1.9x between
+back-to-back runs of unchanged code (2026-12-15: 0-2 of the 50 gated figures over the limit in
+each of four runs of one commit), while the per-formulation and per-method totals (10-35
+references) stay within about 10 %, so the gate holds the totals and the longer computations.
 
 To change the baseline on purpose (a better formulation, a deliberate model change, a faster or
 knowingly slower solver), run with ``--update-baseline`` and commit ``benchmarks/baseline.json``
@@ -61,8 +62,8 @@ QUALITY_FILE = ROOT / "reports" / "bench.json"
 TIMES_FILE = ROOT / "reports" / "bench_times.json"
 TOLERANCE = 0.02
 TIME_LIMIT = 1.5
-MIN_GATED = 1.0
-REPEATS = 3
+MIN_GATED = 4.0
+REPEATS = 5
 FORMULATIONS = ("paper", "recommended")
 FAMILY_SEEDS = range(8)
 
@@ -247,12 +248,22 @@ def main(argv: list[str] | None = None) -> int:
                          "benchmarks/baseline.json")
     ap.add_argument("--repeats", type=int, default=REPEATS,
                     help=f"runs per timing, the minimum is kept (default {REPEATS})")
+    ap.add_argument("--baseline-runs", type=int, default=1,
+                    help="with --update-baseline: run the suite this many times and keep each "
+                         "time ratio's largest (the baseline then holds the machine's noise)")
     args = ap.parse_args(argv)
     started = time.perf_counter()
     quality, times = run(args.repeats)
-    total = time.perf_counter() - started
     reference = times.pop("reference")
     ratios = {k: v / reference for k, v in times.items()}
+    for _ in range(1, args.baseline_runs if args.update_baseline else 1):
+        again, more = run(args.repeats)
+        if again != quality:
+            print("quality figures differ between runs (they are deterministic)", file=sys.stderr)
+            return 1
+        ref = more.pop("reference")
+        ratios = {k: max(v, more[k] / ref) for k, v in ratios.items()}
+    total = time.perf_counter() - started
     bigger = [{"name": k, "unit": "ratio", "value": round(v, 6)} for k, v in quality.items()]
     smaller = [{"name": f"time/reference {k}", "unit": "ratio", "value": round(v, 4)}
                for k, v in ratios.items()]
