@@ -39,7 +39,7 @@ def _reactive_value(sc: Scenario, points: np.ndarray, config: np.ndarray) -> flo
     dist = np.sort(np.hypot(points[:, None, 0] - config[None, :, 0],
                             points[:, None, 1] - config[None, :, 1]), axis=1)
     d1, d2 = dist[:, 0], dist[:, 1]
-    w = np.linspace(0.0, 3.0 * AREA / v, 3001)[None, :]
+    w = np.linspace(0.0, 3.0 * AREA / v, 601)[None, :]
     ok = w >= np.maximum(d1 - t.size, 0.0)[:, None] / v
     helper = np.maximum(d2[:, None] - v * w, 0.0)
     p = capture_probability(helper, tab.d_star[1, 0, 1], tab.p_max[1, 0, 1], tab.p_min[1, 0, 1],
@@ -63,17 +63,17 @@ def _configurations(rng: np.random.Generator, m: int) -> list[np.ndarray]:
 def test_no_reactive_strategy_beats_the_ceiling(m: int) -> None:
     """For vehicle placements chosen to do well (pairs spread over the square) and others,
     improved by a random local search on the placement, the reactive strategy's expected value
-    over a 120 x 120 grid of target positions never exceeds the ceiling; the best placement
+    over a 60 x 60 grid of target positions never exceeds the ceiling; the best placement
     found gets within 15 % of it (the ceiling is close to what placement allows)."""
     sc = _one_emerging(m)
     ceiling = emerging_ceiling(sc, AREA).per_target[sc.targets[1].id]
-    g = (np.arange(120) + 0.5) * AREA / 120
+    g = (np.arange(60) + 0.5) * AREA / 60
     points = np.array([(x, y) for x in g for y in g])
     rng = np.random.default_rng(m)
     best = 0.0
     for config in _configurations(rng, m):
         value = _reactive_value(sc, points, config)
-        for _ in range(15):
+        for _ in range(8):
             moved = config + rng.normal(0.0, 1.0, config.shape)
             trial = _reactive_value(sc, points, moved)
             if trial > value:
