@@ -515,7 +515,8 @@ def test_spare_member_goes_ahead() -> None:
     (ready at 4.9 - 2); C, not needed there, flies from its start straight to target 1 (at
     9.9), where B, now ready first (3.9 + |y0 - y1| - 0.1 - 2), helps. So the second capture is
     at 3.9 + sqrt(325) - 2.1, not after C has trailed its pair to target 0; C heads for target
-    1 (straight up), A and B for target 0."""
+    1 (straight up), A and B for target 0, and flying those headings for a step keeps the
+    plan's value."""
     a = _three_on_a_line()
     teams, routes = np.array([[0, 1, 2]]), np.array([[0, 1]])
     t0, t1 = 3.9, 3.9 + math.sqrt(325.0) - 2.1
@@ -524,7 +525,10 @@ def test_spare_member_goes_ahead() -> None:
     assert close(reference_value(a, teams, routes), want)
     plan = TeamPlan(teams=teams, routes=routes, value=want, evaluations=0)
     assert member_targets(a, plan).tolist() == [0, 0, 1]
-    assert np.allclose(plan_headings(a, plan), [0.0, 0.0, math.pi / 2])
+    heads = plan_headings(a, plan)
+    assert np.allclose(heads, [0.0, 0.0, math.pi / 2])
+    # Sequential consistency with the spare flying on: no disk is entered within 1 time unit.
+    assert close(rollout_values(a, teams, routes, heads, 1.0)[0], want)
 
 
 def test_form_teams_of_three() -> None:
