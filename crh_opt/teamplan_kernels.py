@@ -150,6 +150,20 @@ def start_legs(A: TeamArrays, inv: np.ndarray) -> np.ndarray:
 
 
 @hot
+def _helper(arr: np.ndarray, wait: np.ndarray, k: int, j: int, lead: int, m: int, nm: int,
+            nd: int) -> bool:
+    """Whether member m is among the nd - 1 others ready first for the lead (ties: lower slot)."""
+    c = arr[m] - wait[k, j, lead, m]
+    rank = 0
+    for m2 in range(nm):
+        if m2 != lead and m2 != m:
+            c2 = arr[m2] - wait[k, j, lead, m2]
+            if c2 < c or (c2 == c and m2 < m):
+                rank += 1
+    return rank < nd - 1
+
+
+@hot
 def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarray, nm: int,
               locs: np.ndarray, times: np.ndarray, arr: np.ndarray, seq: np.ndarray, n: int,
               skip: np.ndarray, first: np.ndarray) -> tuple[float, bool]:
@@ -203,7 +217,6 @@ def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarr
         tau = best
         nd = need[j]
         spares = nm > nd and nm > 1
-        used = 0
         if nm == 1 or nm < nd:
             # Too few members: the lead captures on arrival with single p_min (the diagonal).
             p = prob[k, j, lead, lead]
@@ -219,22 +232,11 @@ def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarr
                         p = prob[k, j, lead, m]
         else:
             # Spare members: the lead waits for the nd - 1 members ready first (ties to the
-            # lower slot); the capture's p is the least p_max among them. ``used`` marks the
-            # lead and those helpers (one bit per slot).
+            # lower slot); the capture's p is the least p_max among them.
             p = INF
-            used = 1 << lead
             for m in range(nm):
-                if m == lead:
-                    continue
-                c = arr[m] - wait[k, j, lead, m]
-                rank = 0
-                for m2 in range(nm):
-                    if m2 != lead and m2 != m:
-                        c2 = arr[m2] - wait[k, j, lead, m2]
-                        if c2 < c or (c2 == c and m2 < m):
-                            rank += 1
-                if rank < nd - 1:
-                    used |= 1 << m
+                if m != lead and _helper(arr, wait, k, j, lead, m, nm, nd):
+                    c = arr[m] - wait[k, j, lead, m]
                     if c > tau:
                         tau = c
                     if prob[k, j, lead, m] < p:
@@ -242,7 +244,7 @@ def seq_value(T: float, model: Model, pos: np.ndarray, k: int, members: np.ndarr
         if tau > T:
             return total, False
         for m in range(nm):
-            if spares and not (used >> m) & 1:
+            if spares and m != lead and not _helper(arr, wait, k, j, lead, m, nm, nd):
                 continue
             times[m] = max(arr[m], tau)
             locs[m] = j
