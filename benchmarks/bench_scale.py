@@ -162,19 +162,19 @@ def emerging_headroom(rows: list[dict[str, Any]],
         mean = statistics.fmean
         b = mean(base[x]["reward"] for x in seeds)
         team_em = mean(team[x]["reward_emerging"] for x in seeds) / b
+        team_all = mean(team[x]["reward"] for x in seeds) / b
         ceiling = mean(c.value for c in ceilings) / b
         out.append({
             "family": fam, "baseline": s["best_baseline"], "missions": len(seeds),
-            "team": mean(team[x]["reward"] for x in seeds) / b,
+            "team": team_all,
             "team_emerging": team_em,
             "baseline_emerging": mean(base[x]["reward_emerging"] for x in seeds) / b,
             "ceiling": ceiling,
             "hindsight": mean(c.hindsight for c in ceilings) / b,
-            "reach": mean(team[x]["reward"] for x in seeds) / b - team_em + ceiling,
+            "reach": team_all - team_em + ceiling,
             # Share of the ceiling a controller keeping the team's other reward must collect
             # from the emerging targets for a mean of 1.10x the baseline (> 1: impossible).
-            "share_for_1_10": ((1.10 - mean(team[x]["reward"] for x in seeds) / b + team_em)
-                               / ceiling if ceiling > 0 else None),
+            "share_for_1_10": ((1.10 - team_all + team_em) / ceiling if ceiling > 0 else None),
             "ceiling_wall_s": sum(c.wall_time_s for c in ceilings),
         })
     return out

@@ -368,3 +368,21 @@ def test_family_file_name_cannot_shadow_a_registered_family(tmp_path: Path) -> N
     assert resolve_family(str(same)) == get_family("m2n4")
     (task,) = expand([str(same)], [0])
     assert task.family_hash is None
+
+
+def test_row_splits_out_the_reward_of_emerging_targets() -> None:
+    """``reward_emerging`` is the expected reward of the captures of targets that appear after
+    the start: the mission's captures re-added by hand, and 0 on a family without them."""
+    from crh_opt.api import simulate
+    from crh_opt.families import get_family
+
+    task = expand(["m2n6-emerging"], [3], formulations=["team"])[0]
+    row = run_task(task)
+    sc = get_family("m2n6-emerging").generate(3)
+    late = {t.id for t in sc.targets if t.appears_at > 0}
+    res = simulate(sc, formulation="team", seed=3)
+    want = sum(c.reward for c in res.captures if c.target in late)
+    assert want > 0 and row["reward_emerging"] == pytest.approx(want, rel=1e-12)
+    assert row["reward_emerging"] < row["reward"]
+    plain = run_task(expand(["m2n1"], [0], formulations=["paper"])[0])
+    assert plain["reward_emerging"] == 0
