@@ -73,6 +73,9 @@ class Formulation:
         Extra rounds when the plan starts cold (no warm route).
     team_ruin : int
         Most targets removed per round (>= 1).
+    team_regroup : int
+        Most candidate groupings scored by the search over which vehicles form the teams
+        (`crh_opt.regroup`) when the plan starts cold; 0 keeps the distance-based grouping.
     default_solver : str
         The solver used when none is named (``rollout`` for the team formulation).
     """
@@ -98,6 +101,7 @@ class Formulation:
     team_restarts: int = 24
     team_cold_restarts: int = 128
     team_ruin: int = 8
+    team_regroup: int = 0
     default_solver: str = "grid"
 
     def __post_init__(self) -> None:
@@ -135,6 +139,8 @@ class Formulation:
             raise OptionError(f"formulation {self.name}: team_cold_restarts must be >= 0")
         if self.team_ruin < 1:
             raise OptionError(f"formulation {self.name}: team_ruin must be >= 1")
+        if self.team_regroup < 0:
+            raise OptionError(f"formulation {self.name}: team_regroup must be >= 0")
 
     def action_horizon(self, horizon: float, commit_range: float) -> float:
         """Action horizon h_k from the planning horizon H_k, rule (13).
@@ -193,10 +199,14 @@ LOOKAHEAD_VISITS = Formulation(
 )
 TEAM = Formulation(
     "team",
-    "Rollout over a team plan: pairs with routes by warm-started local search; J = what the "
-    "headings capture over h_k plus the plan's value from there (crh_opt.team).",
+    "Rollout over a team plan: pairs (their grouping searched at the start) with routes by "
+    "warm-started local search; J = what the headings capture over h_k plus the plan's value "
+    "from there (crh_opt.team).",
     capture_timing="boundary",
     team=True,
+    # 200 candidate groupings: enough for the search to stop on its own at m10n50 (1000 gives
+    # the same missions), about 2 s once per mission there and 5 s at m50n200.
+    team_regroup=200,
     default_solver="rollout",
 )
 # The toolkit's best formulation, chosen by measurement: `team` since it beat `lookahead-visits`

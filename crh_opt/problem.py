@@ -384,7 +384,8 @@ def build_problem(
             passes=formulation.team_passes, tolerance=formulation.team_tolerance,
             restarts=formulation.team_restarts, cold_restarts=formulation.team_cold_restarts,
             ruin=formulation.team_ruin, previous=previous.team if previous is not None else None,
-            need=scenario.team_sizes[tj], vanish=scenario.vanish_times[tj])
+            need=scenario.team_sizes[tj], vanish=scenario.vanish_times[tj],
+            regroup=formulation.team_regroup)
         return PkProblem(
             time=float(state.time), horizon=team.step, action_horizon=team.step,
             positions=positions, speeds=speeds, headings=np.array(state.headings[vi], dtype=float),

@@ -4,6 +4,8 @@ Under a formulation with ``team=True``, `build_problem` attaches a `TeamContext`
 grouped in teams of ``team_size`` (`crh_opt.teamplan.form_teams`, keeping the previous step's
 teams whose members are all alive), a plan of routes improved by local search from the previous
 step's plan (`crh_opt.teamplan.plan_routes`: bounded by work, deterministic), and the step h_k.
+At the first step the grouping itself is searched (`crh_opt.regroup`, ``team_regroup``
+candidates): which vehicles fly together decides which targets each team reaches early.
 The objective of P_k is then the rollout value (`crh_opt.teamplan.rollout_values`): the expected
 reward captured while flying the headings for h_k, exactly as the simulator counts it, plus the
 value of following the plan from the state reached. A heading set that flies every vehicle at
@@ -20,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crh_opt.objective import TargetArrays
+from crh_opt.regroup import regroup as regroup_teams
 from crh_opt.teamplan import (
     DEFAULT_COLD_RESTARTS,
     DEFAULT_RESTARTS,
@@ -109,6 +112,7 @@ def team_context(
     ruin: int = DEFAULT_RUIN,
     need: np.ndarray | None = None,
     vanish: np.ndarray | None = None,
+    regroup: int = 0,
 ) -> TeamContext:
     """Form teams and plan their routes at t_k, warm-started from the previous step's plan.
 
@@ -141,6 +145,9 @@ def team_context(
         Vehicles each active target needs (b_j; default 2 each).
     vanish : numpy.ndarray, optional
         When each active target disappears (default never).
+    regroup : int
+        Most candidate groupings `crh_opt.regroup.regroup` scores when the plan starts cold
+        (no previous step); 0: never.
 
     Returns
     -------
@@ -166,5 +173,11 @@ def team_context(
         warm = remap_routes(prev_teams, previous.plan.routes, teams, target_map)
     plan = plan_routes(arrays, teams, warm, passes=passes, tolerance=tolerance,
                        restarts=restarts, cold_restarts=cold_restarts, ruin=ruin)
+    if regroup and previous is None:
+        # Only here: regrouping again at appearances or failures gained nothing measurable
+        # (m10n50-emerging-failures seeds 0-9: +1.45 % at the start alone, +1.35 to +1.46 %
+        # with either), and it is a search over many whole plans.
+        plan = regroup_teams(arrays, plan, team_size=team_size, evaluations=regroup,
+                             passes=passes, tolerance=tolerance, ruin=ruin, restarts=restarts)
     return TeamContext(arrays=arrays, plan=plan, step=float(step),
                        vehicle_index=np.array(vehicle_index), target_index=np.array(target_index))
