@@ -42,6 +42,12 @@ from crh_opt.sweep import code_version, expand, read_rows, run_sweep
 ROOT = Path(__file__).resolve().parents[1]
 # The routing policy's cheapest setting (first solution, no local search): what fits at m50n200.
 FAST_ROUTING = "routing:solution_limit=1,gls_solutions=0,neighbors=10"
+# The routing policy flying the team formulation's searched grouping (`crh_opt.regroup`) instead
+# of pairs by distance: the same teams, so a team win is not a better grouping alone.
+SEARCHED = "routing:grouping=search"
+FAST_SEARCHED = FAST_ROUTING + ",grouping=search"
+LABELS = {FAST_ROUTING: "routing (first solution)", SEARCHED: "routing (searched grouping)",
+          FAST_SEARCHED: "routing (first solution, searched grouping)"}
 # family -> (method -> missions, bound for the 2-vehicle families). A method is a formulation
 # (the CRH controller with its default solver) or a baseline policy. The assignment policy
 # takes ~25 s per m10n50 mission and the routing policy's default search ~185 s per m50n200
@@ -52,12 +58,14 @@ QUALITY: dict[str, tuple[dict[str, int], str | None]] = {
     "m2n8": ({"team": 30, "lookahead-visits": 30, "routing": 30, "assignment": 30},
              "exhaustive"),
     "m2n12": ({"team": 30, "routing": 30, "assignment": 30}, "exhaustive"),
-    "m4n16": ({"team": 30, "routing": 30, "assignment": 30}, None),
-    "m4n16-emerging-failures": ({"team": 30, "routing": 30, "assignment": 30}, None),
-    "m10n50": ({"team": 30, "routing": 30, "assignment": 10}, None),
-    "m10n50-emerging-failures": ({"team": 30, "routing": 30, "assignment": 10}, None),
-    "m50n200": ({"team": 5, FAST_ROUTING: 5}, None),
-    "m50n200-emerging-failures": ({"team": 5, FAST_ROUTING: 5}, None),
+    "m4n16": ({"team": 30, "routing": 30, SEARCHED: 30, "assignment": 30}, None),
+    "m4n16-emerging-failures": ({"team": 30, "routing": 30, SEARCHED: 30, "assignment": 30},
+                                None),
+    "m10n50": ({"team": 30, "routing": 30, SEARCHED: 30, "assignment": 10}, None),
+    "m10n50-emerging-failures": ({"team": 30, "routing": 30, SEARCHED: 30, "assignment": 10},
+                                 None),
+    "m50n200": ({"team": 5, FAST_ROUTING: 5, FAST_SEARCHED: 5}, None),
+    "m50n200-emerging-failures": ({"team": 5, FAST_ROUTING: 5, FAST_SEARCHED: 5}, None),
 }
 # Sizes for the P_k timing: (family, missions timed).
 TIMING = (("m2n4", 5), ("m4n16", 3), ("m10n50", 3), ("m50n200", 1))
@@ -83,7 +91,7 @@ def quality(quick: bool, workers: int, out: Path) -> list[dict[str, Any]]:
 def _label(row: dict[str, Any]) -> str:
     if row["policy"] == "crh":
         return str(row["formulation"])
-    return "routing (first solution)" if row["policy"] == FAST_ROUTING else str(row["policy"])
+    return LABELS.get(row["policy"], str(row["policy"]))
 
 
 def _paired_mean(methods: dict[str, dict[int, dict[str, Any]]], base: str) -> float:
@@ -411,8 +419,15 @@ def reading(summary: list[dict[str, Any]], headroom: list[dict[str, Any]]) -> st
     def got(fam: str) -> str:
         h = room.get(fam)
         return "-" if h is None or not h["ceiling"] else f"{h['team_emerging'] / h['ceiling']:.0%}"
+    sg = LABELS[SEARCHED]
     return f"""## Reading these numbers
 
+- The team formulation searches which vehicles pair up when its plan starts
+  (`crh_opt.regroup`). So that a win is not that grouping alone, the routing policy also runs
+  with the same grouping (`{SEARCHED}`, *{sg}*), and the best baseline of a family is the best
+  of all of them. The team formulation's paired mean against routing with pairs by distance /
+  with the searched grouping: {ratio("m4n16", "routing")} / {ratio("m4n16", sg)} at m4n16,
+  {ratio("m10n50", "routing")} / {ratio("m10n50", sg)} at m10n50.
 - At m50n200 the routing policy's default search (1000 descent solutions, then guided local
   search) takes about 185 s for one plan, and it re-plans at every event (~200 a mission), so
   only its first-solution setting (`routing:solution_limit=1,gls_solutions=0,neighbors=10`)
@@ -455,7 +470,8 @@ def markdown(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
         "Families: `Family(vehicles=M, targets=N, area=20*sqrt(N/4), mission_time=400)` and the "
         "2-vehicle families of the formulation study; `-emerging-failures`: N/4 targets appear "
         "in [5, 100], max(1, M/4) vehicles fail in [10, 100]. Baselines: `routing` (pairs, "
-        "team orienteering with decaying rewards by OR-Tools routing, re-planned at events) "
+        "team orienteering with decaying rewards by OR-Tools routing, re-planned at events; "
+        "pairs by distance, or with `grouping=search` the team formulation's searched grouping) "
         "and `assignment` (the step model's best sequence, re-planned at events). Rewards "
         "are expected rewards from the exact simulator.",
         "",

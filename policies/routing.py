@@ -120,6 +120,11 @@ class RoutingPolicy(Policy):
     neighbors : int
         Nearest neighbours each local-search operator tries per node (``0``: all nodes; a
         bound keeps a move's cost independent of the number of targets).
+    grouping : str
+        How the first teams are formed: ``distance`` (the matching above) or ``search``: the
+        grouping the team formulation searches at its start (`crh_opt.regroup` over the
+        team-of-b model of `crh_opt.teamplan`), so that the two can be compared with the same
+        teams. Teams formed later (after a failure or a join) are grouped by distance.
     """
 
     name = "routing"
@@ -141,7 +146,10 @@ class RoutingPolicy(Policy):
         margin: float = 0.25,
         loiter_step: float = 0.5,
         neighbors: int = 0,
+        grouping: str = "distance",
     ) -> None:
+        if grouping not in ("distance", "search"):
+            raise ValueError(f"grouping must be 'distance' or 'search', got {grouping!r}")
         if team_size < 2:
             raise ValueError("team_size must be >= 2")
         if solution_limit < 1 or gls_solutions < 0 or gls_failures < 1:
@@ -174,6 +182,7 @@ class RoutingPolicy(Policy):
         self.margin = float(margin)
         self.loiter_step = float(loiter_step)
         self.neighbors = int(neighbors)
+        self.grouping = grouping
 
         self._y = scenario.target_positions
         self._size = scenario.target_array("size")
@@ -209,6 +218,7 @@ class RoutingPolicy(Policy):
             "margin": self.margin,
             "loiter_step": self.loiter_step,
             "neighbors": self.neighbors,
+            "grouping": self.grouping,
         }
 
     # -- the Policy protocol -------------------------------------------------------------------
@@ -238,7 +248,10 @@ class RoutingPolicy(Policy):
                        or key[2:] != self._key[2:])
             self._key = key
             size = max(self.team_size, int(self._need[active].max()))
-            self._teams = self._form_teams(state.positions, alive, size)
+            if self.grouping == "search" and not self._teams and alive.size > 1:
+                self._teams = searched_teams(sc, state, alive, active, size)
+            else:
+                self._teams = self._form_teams(state.positions, alive, size)
             self._plan_y = plan_positions(sc, state, active, alive)
             plan = self._plan(state, active, explore)
             objective, evaluations = plan["objective"], plan["evaluations"]
@@ -681,6 +694,30 @@ class _Context:
         self.index = {int(j): n for n, j in enumerate(cand)}
 
 
+def searched_teams(scenario: Scenario, state: MissionState, alive: np.ndarray,
+                   active: np.ndarray, size: int) -> list[Team]:
+    """The team formulation's grouping at ``state`` (its first plan, then `crh_opt.regroup`)."""
+    # Imported here, as the team formulation does: numba kernels load only when asked for.
+    from crh_opt.formulations import get_formulation
+    from crh_opt.problem import target_arrays
+    from crh_opt.regroup import regroup
+    from crh_opt.teamplan import form_teams, plan_routes, team_arrays
+
+    form = get_formulation("team")
+    pos = np.asarray(state.positions[alive], dtype=float)
+    speeds = np.asarray(scenario.speeds[alive], dtype=float)
+    arrays = team_arrays(target_arrays(scenario, active, alive, form.capture_timing), pos,
+                         speeds, float(state.time), scenario.mission_time,
+                         need=scenario.team_sizes[active], vanish=scenario.vanish_times[active])
+    plan = plan_routes(arrays, form_teams(pos, speeds, size), None, passes=form.team_passes,
+                       tolerance=form.team_tolerance, restarts=form.team_restarts,
+                       cold_restarts=form.team_cold_restarts, ruin=form.team_ruin)
+    plan = regroup(arrays, plan, team_size=size, evaluations=max(form.team_regroup, 1),
+                   passes=form.team_passes, tolerance=form.team_tolerance, ruin=form.team_ruin,
+                   restarts=form.team_restarts)
+    return sorted(tuple(sorted(int(alive[i]) for i in row if i >= 0)) for row in plan.teams)
+
+
 def _group(loose: list[int], positions: np.ndarray, size: int
            ) -> tuple[list[Team], list[int]]:
     """Teams of ``size`` from ``loose`` vehicles, and the vehicles left over."""
@@ -765,6 +802,8 @@ class RoutingOptions:
         Start each solve from what is left of the previous plan.
     neighbors : int
         Nearest neighbours per local-search operator (0: all).
+    grouping : str
+        ``distance`` or ``search`` (the team formulation's grouping for the first teams).
     """
 
     team_size: int = 2
@@ -779,6 +818,7 @@ class RoutingOptions:
     margin: float = 0.25
     loiter_step: float = 0.5
     neighbors: int = 0
+    grouping: str = "distance"
 
 
 def _make(scenario: Scenario, options: RoutingOptions, rng: np.random.Generator

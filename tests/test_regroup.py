@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import crh_opt
+from crh_opt.api import initial_state, make_policy
 from crh_opt.errors import OptionError
 from crh_opt.formulations import get_formulation
 from crh_opt.problem import target_arrays
@@ -144,3 +145,17 @@ def test_team_formulation_takes_the_better_grouping() -> None:
 def test_negative_regroup_budget_is_refused() -> None:
     with pytest.raises(OptionError, match="team_regroup must be >= 0"):
         dataclasses.replace(get_formulation("team"), team_regroup=-1)
+
+
+def test_routing_baseline_can_fly_the_searched_grouping() -> None:
+    """``routing:grouping=search`` takes the team formulation's grouping for its first teams."""
+    sc = _cross_scenario()
+    searched = crh_opt.simulate(sc, policy="routing:grouping=search")
+    plain = crh_opt.simulate(sc, policy="routing")
+    assert searched.total_reward > 1.1 * plain.total_reward
+    policy = make_policy(sc, "routing:grouping=search", np.random.default_rng(0))
+    decision = policy.decide(initial_state(sc))
+    assert decision.result is not None
+    assert sorted(map(sorted, decision.result.info["teams"])) == [["v0", "v2"], ["v1", "v3"]]
+    with pytest.raises(OptionError, match="grouping must be 'distance' or 'search'"):
+        crh_opt.simulate(sc, policy="routing:grouping=nearest")
