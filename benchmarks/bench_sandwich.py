@@ -10,8 +10,9 @@ On the team families of the team-scale issue (`crh_opt.families`: ``m4n16``, ``m
 ``m50n200``, area 20 sqrt(N/4), T = 400) each mission is simulated under the team formulation
 (``recommended``'s team counterpart, `--formulation team`) and the routing policy (OR-Tools
 team orienteering re-planned at events; at m50n200 its first-solution setting, as in
-`benchmarks.bench_scale`); the best of the two is the *best feasible* value, a simulated
-expected reward. The certified bound (`bounds.certified`) holds for every controller; the
+`benchmarks.bench_scale`), with pairs by distance and with the team formulation's searched
+grouping (``grouping=search``); the best of the three is the *best feasible* value, a
+simulated expected reward. The certified bound (`bounds.certified`) holds for every controller; the
 optimum lies between the two, so ``certified / best feasible`` is the most either can be off.
 The simple bound (each target at its earliest possible capture) is printed beside it. The step
 model's bounds are not in this table: at M > 2 the step model moves one pair at a time and
@@ -63,15 +64,19 @@ def run(family: str, seed: int, feasible: dict[str, float] | None = None) -> dic
     from crh_opt.families import FAMILIES
 
     sc = FAMILIES[family].generate(seed)
+    policy = FAST_ROUTING.get(family, "routing")
     if feasible is None:
         team = simulate(sc, None, None, "team", seed).total_reward
-        routing = simulate(sc, seed=seed, policy=FAST_ROUTING.get(family, "routing")).total_reward
+        routing = simulate(sc, seed=seed, policy=policy).total_reward
+        searched = simulate(sc, seed=seed, policy=policy + (",grouping=search" if ":" in policy
+                                                            else ":grouping=search")).total_reward
     else:
         team, routing = feasible["team"], feasible["routing"]
+        searched = feasible.get("routing_searched", routing)
     cert = compute_bound(sc, "certified", CERTIFIED_OPTIONS.get(family))
-    best = max(team, routing)
+    best = max(team, routing, searched)
     return {"family": family, "seed": seed, "team": team,
-            "routing": routing, "best_feasible": best,
+            "routing": routing, "routing_searched": searched, "best_feasible": best,
             "certified": cert.bound, "simple": cert.info.get("simple"),
             "status": cert.status, "certified_s": cert.elapsed_s,
             "certified_options": CERTIFIED_OPTIONS.get(family, {}),
@@ -169,7 +174,8 @@ def markdown(doc: dict[str, Any]) -> str:
              f"Command: `{doc['command']}` ({doc['wall_s']:.0f} s)."
              + (f" Rows of {', '.join(doc['kept']['families'])} kept from "
                 f"`{doc['kept']['command']}`." if doc.get("kept") else ""), "",
-             "Best feasible: the better of the team formulation and the routing policy, "
+             "Best feasible: the best of the team formulation and the routing policy (pairs by "
+             "distance, and the team formulation's searched grouping, `grouping=search`), "
              "simulated. Certified: `bounds.certified`, valid for every controller; "
              "options: " + "; ".join(
                  f"{fam}: " + (", ".join(f"{k}={v}" for k, v in opts.items()) or "defaults")
@@ -183,10 +189,13 @@ def markdown(doc: dict[str, Any]) -> str:
         lines.append(f"| {f['family']} | {f['missions']} | {f['ratio_median']:.3f} | "
                      f"{f['ratio_max']:.3f} | {f['simple_ratio_median']:.3f} | "
                      f"{f['certified_s_median']:.0f} | {target} | {met} |")
-    lines += ["", "| family | seed | team | routing | best feasible | certified | ratio | "
-              "CG iterations | status |", "|---|---|---|---|---|---|---|---|---|"]
+    lines += ["", "| family | seed | team | routing | routing, searched grouping | best feasible "
+              "| certified | ratio | CG iterations | status |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in doc["rows"]:
+        searched = r.get("routing_searched")
         lines.append(f"| {r['family']} | {r['seed']} | {r['team']:.1f} | {r['routing']:.1f} | "
+                     f"{'-' if searched is None else f'{searched:.1f}'} | "
                      f"{r['best_feasible']:.1f} | {r['certified']:.1f} | {r['ratio']:.3f} | "
                      f"{r['iterations']} | {r['status']} |")
     return "\n".join(lines) + "\n"
