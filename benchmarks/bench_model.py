@@ -41,7 +41,8 @@ FAMILIES = ("m4n16-moving", "m4n16-moving-known", "m6n16-b3", "m4n16-vanishing",
             "m4n16-joining")
 REFERENCE = "m4n16"
 TEAM = "team"
-BASELINES = ("routing", "assignment")
+# The routing policy twice: pairs by distance, and the team formulation's searched grouping.
+BASELINES = ("routing", "routing:grouping=search", "assignment")
 METHODS = (TEAM, *BASELINES)
 MISSIONS, QUICK_MISSIONS = 20, 3
 # Ratios within this of 1 are reported as "level with".
@@ -434,15 +435,16 @@ def markdown(summary: list[dict[str, Any]], sentences: dict[str, str],
         "",
         f"Methods: `team` (the CRH controller, team formulation, its default solver "
         f"`{team_solver}`), and the baseline policies `routing` (OR-Tools team orienteering "
-        "with decaying rewards, re-planned at events) and `assignment` (the step model's best "
-        "sequence, re-planned at events). Rewards are expected rewards from the exact "
-        "simulator. The best baseline is the one with the higher mean on the missions it "
-        "shares with `team`; `/ best baseline` is the ratio of paired means, `worst paired` "
-        "the lowest per-mission ratio (missions where the best baseline earned nothing are "
-        "left out of it), wins are missions above the best baseline; a mission where a method "
-        f"earns under {NEAR_ZERO:.0%} of the best method's reward counts as near zero for "
-        "it. Mission seconds are wall "
-        "time on a 2-worker sweep of a shared machine: indicative only.",
+        "with decaying rewards, re-planned at events; pairs by distance, and with "
+        "`grouping=search` the team formulation's searched grouping) and `assignment` (the "
+        "step model's best sequence, re-planned at events). Rewards are expected rewards "
+        "from the exact simulator. The best baseline is the one with the highest mean on "
+        "the missions it shares with `team`; `/ best baseline` is the ratio of paired "
+        "means, `worst paired` the lowest per-mission ratio (missions where the best "
+        "baseline earned nothing are left out of it), wins are missions above the best "
+        f"baseline; a mission where a method earns under {NEAR_ZERO:.0%} of the best "
+        "method's reward counts as near zero for it. Mission seconds are wall time on a "
+        "2-worker sweep of a shared machine: indicative only.",
         "",
         "## Reward per family",
         "",
