@@ -205,7 +205,7 @@ TEAM = Formulation(
     capture_timing="boundary",
     team=True,
     # 200 candidate groupings: enough for the search to stop on its own at m10n50 (1000 gives
-    # the same missions), about 2 s once per mission there and 5 s at m50n200.
+    # the same missions); under 1 s once per mission there and about 4 s at m50n200.
     team_regroup=200,
     default_solver="rollout",
 )

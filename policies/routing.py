@@ -712,7 +712,7 @@ def searched_teams(scenario: Scenario, state: MissionState, alive: np.ndarray,
     plan = plan_routes(arrays, form_teams(pos, speeds, size), None, passes=form.team_passes,
                        tolerance=form.team_tolerance, restarts=form.team_restarts,
                        cold_restarts=form.team_cold_restarts, ruin=form.team_ruin)
-    plan = regroup(arrays, plan, team_size=size, evaluations=max(form.team_regroup, 1),
+    plan = regroup(arrays, plan, team_size=size, evaluations=form.team_regroup,
                    passes=form.team_passes, tolerance=form.team_tolerance, ruin=form.team_ruin,
                    restarts=form.team_restarts)
     return sorted(tuple(sorted(int(alive[i]) for i in row if i >= 0)) for row in plan.teams)
