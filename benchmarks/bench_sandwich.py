@@ -137,9 +137,13 @@ def main(argv: list[str] | None = None) -> int:
                     "python -m benchmarks.bench_sandwich " + " ".join(sys.argv[1:]))
     kept = sorted({fam for fam, _ in old} - run_only, key=list(FAMILIES_RUN).index)
     if kept:
-        # Where the kept rows come from: the earlier report's own command (or its source).
-        doc["kept"] = {"families": kept,
-                       "command": before.get("kept", {}).get("command") or before["command"]}
+        # Where the kept rows come from: the earlier report's own command, or for rows it had
+        # kept itself, their source.
+        sources: dict[str, list[str]] = {}
+        for fam, cmd in _sources(before).items():
+            if fam in kept:
+                sources.setdefault(cmd, []).append(fam)
+        doc["kept"] = [{"families": fams, "command": cmd} for cmd, fams in sources.items()]
     Path(args.out + ".json").write_text(json.dumps(doc, indent=1) + "\n")
     Path(args.out + ".md").write_text(markdown(doc))
     print(markdown(doc))
@@ -168,12 +172,26 @@ def summarise(rows: list[dict[str, Any]], wall: float, command: str) -> dict[str
             "certified_options": options}
 
 
+def _kept(doc: dict[str, Any]) -> list[dict[str, Any]]:
+    """The report's kept-row sources, as a list (older reports hold one dict)."""
+    kept = doc.get("kept") or []
+    return [kept] if isinstance(kept, dict) else list(kept)
+
+
+def _sources(doc: dict[str, Any]) -> dict[str, str]:
+    """Family -> the command that computed its rows in the report ``doc``."""
+    out = {r["family"]: doc["command"] for r in doc.get("rows", [])}
+    for k in _kept(doc):
+        out.update(dict.fromkeys(k["families"], k["command"]))
+    return out
+
+
 def markdown(doc: dict[str, Any]) -> str:
     """The report."""
     lines = ["# Sandwich at team scale: best feasible against the certified bound", "",
              f"Command: `{doc['command']}` ({doc['wall_s']:.0f} s)."
-             + (f" Rows of {', '.join(doc['kept']['families'])} kept from "
-                f"`{doc['kept']['command']}`." if doc.get("kept") else ""), "",
+             + "".join(f" Rows of {', '.join(k['families'])} kept from `{k['command']}`."
+                       for k in _kept(doc)), "",
              "Best feasible: the best of the team formulation and the routing policy (pairs by "
              "distance, and the team formulation's searched grouping, `grouping=search`), "
              "simulated. Certified: `bounds.certified`, valid for every controller; "
