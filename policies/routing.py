@@ -696,26 +696,23 @@ class _Context:
 
 def searched_teams(scenario: Scenario, state: MissionState, alive: np.ndarray,
                    active: np.ndarray, size: int) -> list[Team]:
-    """The team formulation's grouping at ``state`` (its first plan, then `crh_opt.regroup`)."""
+    """The team formulation's grouping at ``state``: its cold-start plan (`crh_opt.team`)."""
     # Imported here, as the team formulation does: numba kernels load only when asked for.
     from crh_opt.formulations import get_formulation
     from crh_opt.problem import target_arrays
-    from crh_opt.regroup import regroup
-    from crh_opt.teamplan import form_teams, plan_routes, team_arrays
+    from crh_opt.team import team_context
 
     form = get_formulation("team")
-    pos = np.asarray(state.positions[alive], dtype=float)
-    speeds = np.asarray(scenario.speeds[alive], dtype=float)
-    arrays = team_arrays(target_arrays(scenario, active, alive, form.capture_timing), pos,
-                         speeds, float(state.time), scenario.mission_time,
-                         need=scenario.team_sizes[active], vanish=scenario.vanish_times[active])
-    plan = plan_routes(arrays, form_teams(pos, speeds, size), None, passes=form.team_passes,
-                       tolerance=form.team_tolerance, restarts=form.team_restarts,
-                       cold_restarts=form.team_cold_restarts, ruin=form.team_ruin)
-    plan = regroup(arrays, plan, team_size=size, evaluations=form.team_regroup,
-                   passes=form.team_passes, tolerance=form.team_tolerance, ruin=form.team_ruin,
-                   restarts=form.team_restarts)
-    return sorted(tuple(sorted(int(alive[i]) for i in row if i >= 0)) for row in plan.teams)
+    ctx = team_context(
+        target_arrays(scenario, active, alive, form.capture_timing),
+        np.asarray(state.positions[alive], dtype=float),
+        np.asarray(scenario.speeds[alive], dtype=float), float(state.time),
+        scenario.mission_time, alive, active, team_size=size, step=form.team_step,
+        passes=form.team_passes, tolerance=form.team_tolerance, restarts=form.team_restarts,
+        cold_restarts=form.team_cold_restarts, ruin=form.team_ruin,
+        need=scenario.team_sizes[active], vanish=scenario.vanish_times[active],
+        regroup=form.team_regroup)
+    return sorted(tuple(sorted(int(alive[i]) for i in row if i >= 0)) for row in ctx.plan.teams)
 
 
 def _group(loose: list[int], positions: np.ndarray, size: int
