@@ -1,6 +1,12 @@
 """Benchmark of the step-model bounds: values, gaps between methods and times, N = 4 .. 200.
 
 Usage: python -m benchmarks.bench_bounds [--quick] [--seed S] [--out PREFIX] [--render]
+       python -m benchmarks.bench_bounds --response
+
+``--response`` only prints the response times (`response_times`): how long the exhaustive
+search takes to refuse a model that is too large, how far past an opt-in time limit it stops,
+and the completion-time lower bound at N = 200, M = 10. The unit tests check the work behind
+these (no node generated, the search skipped), not the seconds; the full run reports them too.
 
 Writes ``PREFIX.md`` and ``PREFIX.json`` (default ``reports/bounds``), the command at the top.
 The targets that other benchmarks measure (the certified bound's property check, the sandwich
@@ -24,19 +30,18 @@ import json
 import math
 import platform
 import statistics
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from benchmarks import common
 from bounds import kernels as K
 from bounds.exhaustive import sequence_count
 from bounds.model import StepModel, step_model
-from crh_opt.bounding import compute_bound
-from crh_opt.fileio import atomic_write_text
-from crh_opt.scenario import load_scenario, parse
+from crh_opt.model import load_scenario, parse
+from crh_opt.workflow.bounding import compute_bound
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -255,24 +260,32 @@ def main(argv: list[str] | None = None) -> int:
     int
         0.
     """
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    return common.main("bench_bounds", __doc__ or "", configure, _report, argv, out="bounds")
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """The benchmark's options."""
     parser.add_argument("--quick", action="store_true", help="fewer instances and sizes")
     parser.add_argument("--seed", type=int, default=2024)
-    parser.add_argument("--out", default=str(ROOT / "reports" / "bounds"))
     parser.add_argument("--render", action="store_true",
                         help="rewrite the Markdown from the existing JSON and the other "
                              "reports' targets, run nothing")
-    args = parser.parse_args(argv)
+    parser.add_argument("--response", action="store_true",
+                        help="only print the response times (refusal, time limit, N = 200 "
+                             "time bound)")
+
+
+def _report(args: argparse.Namespace, command: str) -> common.Report:
+    """Run the benchmark (or only the response times, or only re-render the report)."""
+    if args.response:
+        K.warm_up()
+        warm_imports()
+        print_response_times(response_times(args.seed))
+        return common.Report(None, None)
     if args.render:
-        out = Path(args.out)
-        doc = json.loads(out.with_suffix(".json").read_text())
+        doc = json.loads(Path(args.out).with_suffix(".json").read_text())
         doc["elsewhere"] = elsewhere_targets()
-        atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1, allow_nan=False))
-        atomic_write_text(out.with_suffix(".md"), markdown(doc))
-        print(f"wrote {out.with_suffix('.md')} and {out.with_suffix('.json')}")
-        return 0
-    command = "python -m benchmarks.bench_bounds" + "".join(
-        f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
+        return common.Report(doc, markdown(doc))
     jit_s = K.warm_up()
     warm_s = warm_imports()
     rng = np.random.default_rng(args.seed)
@@ -334,6 +347,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{k} {fmt(row[k]['bound'], 7)} ({fmt(row[k]['elapsed_s'])} s)"
             for k in ("exhaustive", "assignment", "lp")), flush=True)
     total_s = time.perf_counter() - started
+    response = response_times(args.seed)
+    print_response_times(response)
     targets = evaluate_targets(groups)
     quality = evaluate_quality(groups)
     for t in quality:
@@ -348,13 +363,9 @@ def main(argv: list[str] | None = None) -> int:
                                         "platform": platform.platform(),
                                         "processor": platform.processor()},
         "targets": targets, "quality": quality, "groups": groups, "shipped": shipped,
-        "elsewhere": elsewhere_targets(),
+        "elsewhere": elsewhere_targets(), "response": response,
     }
-    out = Path(args.out)
-    atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1, allow_nan=False))
-    atomic_write_text(out.with_suffix(".md"), markdown(doc))
-    print(f"wrote {out.with_suffix('.md')} and {out.with_suffix('.json')}")
-    return 0
+    return common.Report(doc, markdown(doc))
 
 
 def elsewhere_targets() -> list[dict[str, Any]]:
@@ -425,6 +436,53 @@ def group_line(s: dict[str, Any], name: str) -> str:
     """
     return (f"{name} {fmt(s[f'{name}_bound_median'], 6)} in {fmt(s[f'{name}_median_s'])} s "
             f"(max {fmt(s[f'{name}_max_s'])}), /feasible {fmt(s[f'{name}_over_feasible_median'])}")
+
+
+def response_times(seed: int) -> dict[str, Any]:
+    """Wall-clock figures of three quick answers (the unit tests assert their work instead).
+
+    - *refusal*: exhaustive search on N = 30, M = 2 with ``max_targets = 12`` (status
+      ``too_large``, no node generated);
+    - *time limit*: exhaustive search on N = 14, M = 2 with ``time_limit = 0.05`` (status
+      ``time_limit``): its elapsed time, and how far past the limit it stopped;
+    - *time bound*: `bounds.timebound.completion_time_lower_bound` at N = 200, M = 10, where
+      the search is skipped (expanding the root alone exceeds its work budget).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the instances (the benchmark family).
+
+    Returns
+    -------
+    dict
+        ``refusal_s``, ``time_limit_s``, ``time_limit_over_s``, ``time_limit_status``,
+        ``time_bound_s``.
+    """
+    from bounds.timebound import completion_time_lower_bound
+
+    rng = np.random.default_rng(seed)
+    big = step_model(parse(mission(rng, 30, 2)))
+    refused = compute_bound(big, "exhaustive", {"max_targets": 12})
+    hard = step_model(parse(mission(rng, 14, 2)))
+    limit = 0.05
+    stopped = compute_bound(hard, "exhaustive", {"time_limit": limit, "feasible_time": 0.02})
+    wide = step_model(parse(mission(rng, 200, 10)))
+    started = time.perf_counter()
+    completion_time_lower_bound(wide)
+    return {"refusal_s": refused.elapsed_s, "refusal_status": refused.status,
+            "time_limit_s": stopped.elapsed_s, "time_limit_over_s": stopped.elapsed_s - limit,
+            "time_limit_status": stopped.status, "time_bound_s": time.perf_counter() - started}
+
+
+def print_response_times(r: dict[str, Any]) -> None:
+    """Print `response_times`' figures, one line each."""
+    print(f"response: exhaustive refuses N = 30 > max_targets in {fmt(r['refusal_s'])} s "
+          f"({r['refusal_status'].split(':')[0]})")
+    print(f"response: exhaustive with time_limit = 0.05 s stops after {fmt(r['time_limit_s'])} "
+          f"s ({fmt(r['time_limit_over_s'])} s past it; {r['time_limit_status'].split(':')[0]})")
+    print(f"response: completion-time lower bound at N = 200, M = 10 in "
+          f"{fmt(r['time_bound_s'])} s")
 
 
 def warm_imports() -> float:
@@ -543,6 +601,13 @@ def markdown(doc: dict[str, Any]) -> str:
     for t in doc.get("elsewhere", []):
         met = "-" if t["met"] is None else ("yes" if t["met"] else "NO")
         lines.append(f"| {t['name']} | {t['measured']} | {met} | `{t['source']}` |")
+    if doc.get("response"):
+        r = doc["response"]
+        lines += ["", "Response times (wall clock; the unit tests check the work instead): "
+                  f"exhaustive refuses N = 30 > max_targets in {r['refusal_s']:.3g} s; with "
+                  f"time_limit = 0.05 s it stops after {r['time_limit_s']:.3g} s; the "
+                  f"completion-time lower bound at N = 200, M = 10 takes {r['time_bound_s']:.3g} "
+                  "s (its search skipped)."]
     lines += [
         "",
         "## Exhaustive search and the relaxations where it runs",

@@ -12,13 +12,13 @@ The bound is valid for every option value by its derivation; this is how a non-d
 (the sandwich benchmark's, `benchmarks.bench_sandwich`) is tried against thousands of missions
 without simulating them again.
 
-For every family without moving targets (`crh_opt.families.FAMILIES`; the bound refuses moving
-targets) and mission seed, the certified bound is computed once (`bounds.certified`) and the
-mission is simulated under a rotation of controllers: every registered formulation with its
-default solver, the other P_k solvers on the paper's formulation, and both baseline policies.
-The missions are shared out by ``SHARE`` (a team-scale mission costs about 20 small ones): at
-the default 5,200 every family has at least a dozen scenarios and the small ones most of the
-count.
+For every family without moving targets (`crh_opt.workflow.families.FAMILIES`; the bound
+refuses moving targets) and mission seed, the certified bound is computed once
+(`bounds.certified`) and the mission is simulated under a rotation of controllers: every
+registered formulation with its default solver, the other P_k solvers on the paper's
+formulation, and both baseline policies. The missions are shared out by ``SHARE`` (a
+team-scale mission costs about 20 small ones): at the default 5,200 every family has at least
+a dozen scenarios and the small ones most of the count.
 A violation is a mission whose expected reward exceeds the bound by more than 1e-9 relative.
 The report gives the number of missions, violations (must be 0), and per family the median
 and maximum of reward / bound and of bound / best reward seen (how useful the bound is).
@@ -83,8 +83,8 @@ def run_mission(family: str, seed: int, controllers: list[tuple[str, str | None,
         The bound, its time and status, and one reward per controller.
     """
     from crh_opt.api import simulate
-    from crh_opt.bounding import compute_bound
-    from crh_opt.families import FAMILIES
+    from crh_opt.workflow.bounding import compute_bound
+    from crh_opt.workflow.families import FAMILIES
 
     sc = FAMILIES[family].generate(seed)
     b = compute_bound(sc, "certified")
@@ -113,8 +113,8 @@ def recheck_row(row: dict[str, Any], options: dict[str, Any]) -> dict[str, Any]:
         The row with ``bound``, ``status`` and ``bound_s`` replaced and the stored bound as
         ``bound_default``.
     """
-    from crh_opt.bounding import compute_bound
-    from crh_opt.families import FAMILIES
+    from crh_opt.workflow.bounding import compute_bound
+    from crh_opt.workflow.families import FAMILIES
 
     b = compute_bound(FAMILIES[row["family"]].generate(row["seed"]), "certified", options)
     return {**row, "bound_default": row["bound"], "bound": b.bound, "status": b.status,

@@ -13,7 +13,7 @@ instances (`benchmarks.bench_solvers_instances`, states of real missions, ``pape
 ``consistent`` formulations), median of ``repeats`` runs per instance, after a warm-up (numba
 code loaded). The two must agree on the best value to rounding; the script checks it.
 
-Target (team-scale issue): grid time <= 1.5 x the loop's time. Prints every figure and writes
+Target: grid time <= 1.5 x the loop's time. Prints every figure and writes
 PREFIX.md and PREFIX.json (default reports/grid).
 """
 
@@ -21,12 +21,11 @@ from __future__ import annotations
 
 import os
 
-# One core, as the issue's targets say: pin threads before numpy/numba start their pools.
+# One core, as the speed targets are stated: pin threads before numpy/numba start their pools.
 for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
@@ -37,11 +36,11 @@ from typing import Any  # noqa: E402
 import numba as nb  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmarks import common  # noqa: E402
 from benchmarks.bench_solvers_instances import make_instances  # noqa: E402
-from crh_opt.fileio import atomic_write_text  # noqa: E402
-from crh_opt.problem import PkProblem  # noqa: E402
-from crh_opt.solving import make_solver  # noqa: E402
-from crh_opt.sweep import code_version  # noqa: E402
+from crh_opt.crh.problem import PkProblem  # noqa: E402
+from crh_opt.crh.solving import make_solver  # noqa: E402
+from crh_opt.workflow.sweep import code_version  # noqa: E402
 from solvers.features import features  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -230,24 +229,26 @@ def markdown(doc: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and write the report."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    return common.main("bench_grid", __doc__ or "", configure, _report, argv, out="grid")
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """The benchmark's options."""
     parser.add_argument("--instances", type=int, default=12)
     parser.add_argument("--repeats", type=int, default=15)
-    parser.add_argument("--out", default=str(ROOT / "reports" / "grid"))
-    args = parser.parse_args(argv)
+
+
+def _report(args: argparse.Namespace, command: str) -> common.Report:
+    """Time both on the same instances; status 1 when they disagree on the best value."""
     doc = run(args.instances, args.repeats)
     print(f"grid {doc['grid_median_ms']:.3f} ms, factorised loop {doc['loop_median_ms']:.3f} ms, "
           f"ratio {doc['ratio']:.2f} (target <= {TARGET_RATIO:g}): "
           f"{'MET' if doc['met'] else 'NOT MET'}; best values agree to "
           f"{doc['best_value_max_rel_diff']:.1e}")
-    if doc["best_value_max_rel_diff"] > 1e-9:
+    agree = doc["best_value_max_rel_diff"] <= 1e-9
+    if not agree:
         print("ERROR: the grid and the loop disagree on the best value")
-        return 1
-    out = Path(args.out)
-    atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1) + "\n")
-    atomic_write_text(out.with_suffix(".md"), markdown(doc))
-    print(f"wrote {out}.md, .json")
-    return 0
+    return common.Report(doc, markdown(doc), status=0 if agree else 1)
 
 
 if __name__ == "__main__":

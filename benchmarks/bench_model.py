@@ -2,7 +2,7 @@
 
 Writes ``reports/model_features.md`` and ``reports/model_features.json``: on the families of the
 rest of the mission model (moving targets observed or known, teams of three, vanishing targets,
-joining vehicles; ``crh_opt.families``) and on plain ``m4n16`` for reference, the team
+joining vehicles; ``crh_opt.workflow.families``) and on plain ``m4n16`` for reference, the team
 formulation (the CRH controller with its default solver) against the ``routing`` and
 ``assignment`` baseline policies: mean reward, the ratio of paired means to the best baseline,
 the worst paired ratio, wins, missions worth nothing, median mission seconds, and a sentence
@@ -20,7 +20,6 @@ Run it from the repository root as::
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import sys
@@ -29,12 +28,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from crh_opt.families import MODEL_PARAMETERS, family_params, get_family
-from crh_opt.fileio import atomic_write_text
-from crh_opt.formulations import get_formulation
-from crh_opt.sweep import Task, code_version, expand, read_rows, run_sweep
+from benchmarks import common
+from benchmarks.common import Report
+from crh_opt.crh.formulations import get_formulation
+from crh_opt.workflow.families import family_params, get_family
+from crh_opt.workflow.family import MODEL_PARAMETERS
+from crh_opt.workflow.sweep import code_version, read_rows, run_sweep
+from crh_opt.workflow.tasks import Task, expand
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = common.ROOT
 # The families of the mission model, and plain m4n16 (the same geometry without the features)
 # as the reference their ratios are read against.
 FAMILIES = ("m4n16-moving", "m4n16-moving-known", "m6n16-b3", "m4n16-vanishing",
@@ -428,7 +430,7 @@ def markdown(summary: list[dict[str, Any]], sentences: dict[str, str],
         f"Code version {' then '.join(dict.fromkeys(versions))}, "
         f"{platform.processor() or platform.machine()}, Python {platform.python_version()}.",
         "",
-        f"Families (`crh_opt.families`; all M = 4 unless said, N = 16, area 40, T = 400; "
+        f"Families (`crh_opt.workflow.families`; all M = 4 unless said, N = 16, area 40, T = 400; "
         f"`{REFERENCE}` without the features for reference):",
         "",
         *[f"- `{fam}`: {describe(fam)}" for fam in families if fam != REFERENCE],
@@ -475,32 +477,19 @@ def markdown(summary: list[dict[str, Any]], sentences: dict[str, str],
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark and write the report.
-
-    Parameters
-    ----------
-    argv : list of str, optional
-        Command-line arguments (default ``sys.argv[1:]``).
-
-    Returns
-    -------
-    int
-        Exit status: 0, also when a method raised on some missions (they are in the report).
-    """
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def configure(parser: argparse.ArgumentParser) -> None:
+    """The benchmark's options."""
     parser.add_argument("--quick", action="store_true",
                         help=f"{QUICK_MISSIONS} missions per family and method")
     parser.add_argument("--workers", type=int, default=2, help="local Dask workers (0: none)")
-    parser.add_argument("--out", default=str(ROOT / "reports" / "model_features"),
-                        help="report prefix (.md and .json are written)")
     parser.add_argument("--sweep", default=str(ROOT / "reports" / "sweeps"
                                                / "model_features.jsonl"))
     parser.add_argument("--no-reference", action="store_true",
                         help=f"leave out the plain {REFERENCE} reference runs")
-    args = parser.parse_args(argv)
-    command = " ".join(["python -m benchmarks.bench_model",
-                        *(sys.argv[1:] if argv is None else argv)])
+
+
+def run_benchmark(args: argparse.Namespace, command: str) -> Report:
+    """Run every family and method; the report holds any method that raised."""
     missions = QUICK_MISSIONS if args.quick else MISSIONS
     families = list(FAMILIES) if args.no_reference else [*FAMILIES, REFERENCE]
     groups = {(fam, m): tasks_for(fam, m, missions) for fam in families for m in METHODS}
@@ -520,17 +509,28 @@ def main(argv: list[str] | None = None) -> int:
     sentences = reading(summary, found, families)
     for fam in families:
         print(f"{fam}: {sentences[fam]}")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    doc = {"command": command, "code_versions": used or [end_version], "missions": missions,
+    doc = {"code_versions": used or [end_version], "missions": missions,
            "families": {fam: family_params(get_family(fam)) for fam in families},
            "summary": summary, "reading": sentences, "failures": failures}
-    atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1) + "\n")
-    atomic_write_text(out.with_suffix(".md"),
-                      markdown(summary, sentences, failures, families, command,
-                               used or [end_version]))
-    print(f"wrote {out}.md and {out}.json")
-    return 0
+    return Report(doc, markdown(summary, sentences, failures, families, command,
+                                used or [end_version]))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and write the report (`benchmarks.common.main`).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status: 0, also when a method raised on some missions (they are in the report).
+    """
+    return common.main("bench_model", __doc__ or "", configure, run_benchmark, argv,
+                       out="model_features")
 
 
 if __name__ == "__main__":

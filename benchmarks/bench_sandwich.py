@@ -6,7 +6,7 @@ team and routing rewards of the rows already in ``reports/sandwich.json`` (the s
 deterministic) and recomputes only the certified bound, for a change to the bound alone;
 ``--families m4n16,m10n50`` runs only those families and keeps the other rows of the report.
 
-On the team families of the team-scale issue (`crh_opt.families`: ``m4n16``, ``m10n50``,
+On the team families of the team-scale issue (`crh_opt.workflow.families`: ``m4n16``, ``m10n50``,
 ``m50n200``, area 20 sqrt(N/4), T = 400) each mission is simulated under the team formulation
 (``recommended``'s team counterpart, `--formulation team`) and the routing policy (OR-Tools
 team orienteering re-planned at events; at m50n200 its first-solution setting, as in
@@ -60,8 +60,8 @@ def run(family: str, seed: int, feasible: dict[str, float] | None = None) -> dic
         Rewards, bounds, ratios and times.
     """
     from crh_opt.api import simulate
-    from crh_opt.bounding import compute_bound
-    from crh_opt.families import FAMILIES
+    from crh_opt.workflow.bounding import compute_bound
+    from crh_opt.workflow.families import FAMILIES
 
     sc = FAMILIES[family].generate(seed)
     policy = FAST_ROUTING.get(family, "routing")

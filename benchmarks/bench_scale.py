@@ -15,7 +15,6 @@ mission at a time, so that the two workers of the sweep do not load them. Run it
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import platform
 import resource
@@ -30,20 +29,20 @@ from typing import Any
 import numpy as np
 
 import crh_opt
-from benchmarks import bench_grid
+from benchmarks import bench_grid, common
 from bounds.emerging import emerging_ceiling
-from crh_opt.controller import CRHController
-from crh_opt.families import get_family
-from crh_opt.fileio import atomic_write_text
-from crh_opt.formulations import get_formulation
-from crh_opt.solving import make_solver
-from crh_opt.sweep import code_version, expand, read_rows, run_sweep
+from crh_opt.crh.controller import CRHController
+from crh_opt.crh.formulations import get_formulation
+from crh_opt.crh.solving import make_solver
+from crh_opt.workflow.families import get_family
+from crh_opt.workflow.sweep import code_version, read_rows, run_sweep
+from crh_opt.workflow.tasks import expand
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = common.ROOT
 # The routing policy's cheapest setting (first solution, no local search): what fits at m50n200.
 FAST_ROUTING = "routing:solution_limit=1,gls_solutions=0,neighbors=10"
-# The routing policy flying the team formulation's searched grouping (`crh_opt.regroup`) instead
-# of pairs by distance: the same teams, so a team win is not a better grouping alone.
+# The routing policy flying the team formulation's searched grouping (`crh_opt.team.regroup`)
+# instead of pairs by distance: the same teams, so a team win is not a better grouping alone.
 SEARCHED = "routing:grouping=search"
 FAST_SEARCHED = FAST_ROUTING + ",grouping=search"
 LABELS = {FAST_ROUTING: "routing (first solution)", SEARCHED: "routing (searched grouping)",
@@ -213,7 +212,7 @@ class _Timed:
 def pk_times(form: str, solver: str | None, fam: str, missions: int,
              solver_options: dict[str, Any] | None = None) -> dict[str, Any]:
     """Median P_k wall time (pose + solve) of one formulation and solver along real missions."""
-    from crh_opt.simulator import run_mission
+    from crh_opt.sim.simulator import run_mission
 
     times, walls = [], []
     formulation = get_formulation(form)
@@ -235,7 +234,7 @@ def pk_times(form: str, solver: str | None, fam: str, missions: int,
 
 def peak_memory_mb(fam: str, seed: int = 0) -> float:
     """Peak resident memory of one team mission in a fresh process (MB)."""
-    code = ("import resource, crh_opt\nfrom crh_opt.families import get_family\n"
+    code = ("import resource, crh_opt\nfrom crh_opt.workflow.families import get_family\n"
             f"crh_opt.simulate(get_family({fam!r}).generate({seed}), formulation='team')\n"
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -423,7 +422,7 @@ def reading(summary: list[dict[str, Any]], headroom: list[dict[str, Any]]) -> st
     return f"""## Reading these numbers
 
 - The team formulation searches which vehicles pair up when its plan starts
-  (`crh_opt.regroup`). So that a win is not that grouping alone, the routing policy also runs
+  (`crh_opt.team.regroup`). So that a win is not that grouping alone, the routing policy also runs
   with the same grouping (`{SEARCHED}`, *{sg}*), and the best baseline of a family is the best
   of all of them. The team formulation's paired mean against routing with pairs by distance /
   with the searched grouping: {ratio("m4n16", "routing")} / {ratio("m4n16", sg)} at m4n16,
@@ -531,16 +530,33 @@ def markdown(summary: list[dict[str, Any]], timing: list[dict[str, Any]],
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark and write the report."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def configure(parser: argparse.ArgumentParser) -> None:
+    """The benchmark's options."""
     parser.add_argument("--quick", action="store_true", help="3 missions per family")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--out", default=str(ROOT / "reports" / "scale"))
     parser.add_argument("--sweep", default=str(ROOT / "reports" / "sweeps" / "scale.jsonl"))
     parser.add_argument("--no-memory", action="store_true")
-    args = parser.parse_args(argv)
-    command = " ".join(["python -m benchmarks.bench_scale", *sys.argv[1:]])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and write the report (`benchmarks.common.main`).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments.
+
+    Returns
+    -------
+    int
+        0.
+    """
+    return common.main("bench_scale", __doc__ or "", configure, run_benchmark, argv,
+                       out="scale")
+
+
+def run_benchmark(args: argparse.Namespace, command: str) -> common.Report:
+    """Quality sweeps, P_k timing, solver checks, grid ratio and memory: every target."""
     Path(args.sweep).parent.mkdir(parents=True, exist_ok=True)
     rows = quality(args.quick, args.workers, Path(args.sweep))
     summary = summarise(rows)
@@ -562,18 +578,15 @@ def main(argv: list[str] | None = None) -> int:
     for what, val, ok in checks:
         print(f"{'MET    ' if ok else 'NOT MET'} {what}: {val}")
     out = Path(args.out)
-    doc = {"command": command, "code_version": code_version(), "summary": summary,
+    doc = {"code_version": code_version(), "summary": summary,
            "emerging_headroom": headroom,
            "timing": timing, "solvers": solvers, "peak_memory_mb": memory,
            "grid_vs_factorised_loop": {k: v for k, v in grid.items() if k != "rows"},
            "targets": [{"target": w, "measured": v, "met": ok} for w, v, ok in checks],
            "resource_maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
-    atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1) + "\n")
-    atomic_write_text(out.with_suffix(".md"), markdown(summary, timing, solvers, checks, command,
-                                                           headroom))
     plot(timing, summary, out.with_suffix(".png"))
-    print(f"wrote {out}.md, .json, .png")
-    return 0
+    return common.Report(doc, markdown(summary, timing, solvers, checks, command, headroom),
+                         files=[str(out.with_suffix(".png"))])
 
 
 if __name__ == "__main__":

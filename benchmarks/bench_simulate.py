@@ -1,4 +1,4 @@
-"""Time full missions on the shipped scenarios with the default solver (issue 2's 5 s target).
+"""Time full missions on the shipped scenarios with the default solver (target: 5 s a mission).
 
 Usage: python -m benchmarks.bench_simulate [--repeat N] [--out reports/simulate]
 
@@ -9,38 +9,24 @@ Writes ``OUT.md`` and ``OUT.json`` and prints the figures. Wall time is the whol
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
-import sys
 import time
-from pathlib import Path
 
 import crh_opt
-from crh_opt.fileio import atomic_write_text
+from benchmarks import common
+from benchmarks.common import ROOT, Report
 
-ROOT = Path(__file__).resolve().parent.parent
 TARGET_S = 5.0
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark.
-
-    Parameters
-    ----------
-    argv : list of str, optional
-        Command-line arguments.
-
-    Returns
-    -------
-    int
-        0 when the fig4 target is met, 1 otherwise.
-    """
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def configure(ap: argparse.ArgumentParser) -> None:
+    """The benchmark's options."""
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--out", default=str(ROOT / "reports" / "simulate"))
-    args = ap.parse_args(argv)
-    command = "python -m benchmarks.bench_simulate " + " ".join(argv or sys.argv[1:])
+
+
+def run(args: argparse.Namespace, command: str) -> Report:
+    """Time every shipped scenario; status 1 when the Fig. 4 target is missed."""
     rows = []
     for path in sorted((ROOT / "scenarios").glob("*.json")):
         sc = crh_opt.load_scenario(path)
@@ -73,7 +59,6 @@ def main(argv: list[str] | None = None) -> int:
         f"{'met' if met else 'NOT met'}"
     )
     doc = {
-        "command": command,
         "python": platform.python_version(),
         "repeat": args.repeat,
         "solver": "grid (default options)",
@@ -81,7 +66,6 @@ def main(argv: list[str] | None = None) -> int:
         "fig4_target_s": TARGET_S,
         "fig4_met": met,
     }
-    atomic_write_text(args.out + ".json", json.dumps(doc, indent=1) + "\n")
     lines = [
         f"# Mission wall time, default solver\n\nCommand: `{command}`\n",
         f"Median of {args.repeat} runs, in process, one core.\n",
@@ -97,8 +81,23 @@ def main(argv: list[str] | None = None) -> int:
         f"\n`paper_fig4`: {fig4['wall_s_median']:.3f} s against the < {TARGET_S} s "
         f"target: **{'met' if met else 'not met'}**.\n"
     )
-    atomic_write_text(args.out + ".md", "\n".join(lines))
-    return 0 if met else 1
+    return Report(doc, "\n".join(lines), status=0 if met else 1)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark (`benchmarks.common.main`).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments.
+
+    Returns
+    -------
+    int
+        0 when the Fig. 4 target is met, 1 otherwise.
+    """
+    return common.main("bench_simulate", __doc__ or "", configure, run, argv, out="simulate")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""Compare the P_k solvers on seeded random instances posed at states of real missions (issue 3).
+"""Compare the P_k solvers on seeded random instances posed at states of real missions.
 
 Usage: python -m benchmarks.bench_solvers [--quick] [--per-class K] [--seed S] [--out PREFIX]
 
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 
-# One core, as the issue's targets say: pin threads before numpy/numba start their pools.
+# One core, as the speed targets are stated: pin threads before numpy/numba start their pools.
 for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
@@ -33,10 +33,10 @@ from typing import Any  # noqa: E402
 import numba as nb  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmarks import common  # noqa: E402
 from benchmarks.bench_solvers_instances import Instance, make_instances  # noqa: E402
-from crh_opt.fileio import atomic_write_text  # noqa: E402
-from crh_opt.problem import PkProblem  # noqa: E402
-from crh_opt.solving import make_solver  # noqa: E402
+from crh_opt.crh.problem import PkProblem  # noqa: E402
+from crh_opt.crh.solving import make_solver  # noqa: E402
 from solvers.features import features  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -359,7 +359,7 @@ def markdown(doc: dict[str, Any]) -> str:
     m28, m4, f4 = doc["m2n8"], doc["m4"], doc["fig4"]
     ms_all = s["multistart"]["all"]
     lines = [
-        "# P_k solvers compared (issue 3)",
+        "# P_k solvers compared",
         "",
         f"Command: `{doc['command']}`",
         "",
@@ -486,25 +486,28 @@ def main(argv: list[str] | None = None) -> int:
     int
         0 (the report says which targets were met).
     """
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    return common.main("bench_solvers", __doc__ or "", configure, _report, argv, out="solvers")
+
+
+def configure(ap: argparse.ArgumentParser) -> None:
+    """The benchmark's options."""
     ap.add_argument("--quick", action="store_true", help="2 instances per class, 2 repeats")
     ap.add_argument("--per-class", type=int, default=None, help="instances per (M, N) class")
     ap.add_argument("--repeats", type=int, default=None, help="timing repeats")
     ap.add_argument("--seed", type=int, default=2024)
-    ap.add_argument("--out", default=str(ROOT / "reports" / "solvers"))
-    args = ap.parse_args(argv)
+
+
+def _report(args: argparse.Namespace, command: str) -> common.Report:
+    """Pin one core, run every solver on every instance, render the report."""
     args.per_class = args.per_class or (2 if args.quick else 16)
     args.repeats = args.repeats or (2 if args.quick else 5)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    doc = {"command": " ".join(["python -m benchmarks.bench_solvers", *(argv or sys.argv[1:])]),
-           "python": platform.python_version()}
+    doc = {"command": command, "python": platform.python_version()}
     doc.update(run(args))
     text = markdown(doc)
     print(text)
-    atomic_write_text(Path(args.out + ".md"), text)
-    atomic_write_text(Path(args.out + ".json"), json.dumps(doc, indent=1, allow_nan=False) + "\n")
-    return 0
+    return common.Report(doc, text)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 A random mission (vehicles and targets in a 20 x 20 area, heterogeneous speeds, rewards,
 deadlines and capture parameters; some targets emerge during the mission) is simulated under the
 default CRH controller (grid, resolution 72). Every state the controller saw is recorded; an
-instance with N active targets is P_k posed by `crh_opt.problem.build_problem` at a state drawn
+instance with N active targets is P_k posed by `crh_opt.crh.problem.build_problem` at a state drawn
 from those with exactly N active targets and M alive vehicles, so instances come from the whole
 mission (t = 0 and later steps, after captures and appearances), not only from its start.
 """
@@ -14,13 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from crh_opt.controller import CRHController, Decision
-from crh_opt.formulations import get_formulation
-from crh_opt.problem import PkProblem, build_problem
-from crh_opt.scenario import Scenario, parse
-from crh_opt.simulator import run_mission
-from crh_opt.solving import make_solver
-from crh_opt.state import MissionState
+from crh_opt.crh import CRHController
+from crh_opt.crh.formulations import get_formulation
+from crh_opt.crh.problem import PkProblem, build_problem
+from crh_opt.crh.solving import make_solver
+from crh_opt.model import Scenario, parse
+from crh_opt.model.state import MissionState
+from crh_opt.sim import Decision, RunControl
+from crh_opt.sim.simulator import run_mission
 
 AREA = 20.0
 
@@ -137,7 +138,7 @@ def mission_states(scenario: Scenario, max_steps: int = 120, n: int | None = Non
     controller = CRHController(scenario, make_solver("grid"))
     recorder = _Recorder(controller, scenario, n)
     try:
-        run_mission(scenario, recorder, max_steps=max_steps)
+        run_mission(scenario, recorder, control=RunControl(max_steps=max_steps))
     except _Enough:
         pass
     return recorder.states

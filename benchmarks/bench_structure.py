@@ -37,6 +37,9 @@ PACKAGES = ("crh_opt", "solvers", "bounds", "policies")
 MAX_MODULE_LINES = 600
 MAX_FUNCTION_LINES = 80
 MAX_ARGS = 8
+# Compiled kernels take their state as named tuples; a long positional list is what that
+# replaced, so a kernel signature this long is a finding.
+MAX_KERNEL_ARGS = 12
 MIN_SUBPACKAGES = 5
 MAX_TOP_MODULES = 10
 COMPILERS = frozenset({"njit", "jit", "generated_jit", "vectorize", "guvectorize", "cfunc"})
@@ -202,7 +205,8 @@ def _param_count(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
     return len(names) + (a.vararg is not None) + (a.kwarg is not None)
 
 
-def size_findings(known: dict[str, Module]) -> tuple[list[str], list[str], list[str]]:
+def size_findings(known: dict[str, Module]
+                  ) -> tuple[list[str], list[str], list[str], list[str]]:
     """Modules, functions and signatures over the limits.
 
     Parameters
@@ -213,9 +217,10 @@ def size_findings(known: dict[str, Module]) -> tuple[list[str], list[str], list[
     Returns
     -------
     tuple of list of str
-        Long modules, long uncompiled functions, functions with too many parameters.
+        Long modules, long uncompiled functions, functions with too many parameters, compiled
+        kernels with too many parameters.
     """
-    long_modules, long_functions, many_args = [], [], []
+    long_modules, long_functions, many_args, kernel_args = [], [], [], []
     for module in known.values():
         lines = len(module.path.read_text().splitlines())
         rel = module.path.relative_to(ROOT)
@@ -227,9 +232,12 @@ def size_findings(known: dict[str, Module]) -> tuple[list[str], list[str], list[
             length = (fn.end_lineno or fn.lineno) - fn.lineno + 1
             if length > MAX_FUNCTION_LINES and not compiled:
                 long_functions.append(f"{rel}:{fn.lineno} {fn.name}: {length} lines")
-            if _param_count(fn) > MAX_ARGS and not module.is_kernel_file:
-                many_args.append(f"{rel}:{fn.lineno} {fn.name}: {_param_count(fn)} parameters")
-    return long_modules, long_functions, many_args
+            count = _param_count(fn)
+            if count > MAX_ARGS and not module.is_kernel_file:
+                many_args.append(f"{rel}:{fn.lineno} {fn.name}: {count} parameters")
+            elif count > MAX_KERNEL_ARGS:
+                kernel_args.append(f"{rel}:{fn.lineno} {fn.name}: {count} parameters")
+    return long_modules, long_functions, many_args, kernel_args
 
 
 HIDDEN_ENTRY_POINTS = """
@@ -292,13 +300,15 @@ def main() -> int:
     ok, line = loads_without_entry_points(ROOT / "scenarios" / "paper_fig3.json")
     report("scenarios/paper_fig3.json loads with every entry point hidden", "yes" if ok else "no",
            ok, [line])
-    long_modules, long_functions, many_args = size_findings(known)
+    long_modules, long_functions, many_args, kernel_args = size_findings(known)
     report(f"modules over {MAX_MODULE_LINES} lines outside kernel files (target 0)",
            len(long_modules), not long_modules, long_modules)
     report(f"uncompiled functions over {MAX_FUNCTION_LINES} lines (target 0)",
            len(long_functions), not long_functions, long_functions)
     report(f"functions outside kernel files with more than {MAX_ARGS} parameters (target 0)",
            len(many_args), not many_args, many_args)
+    report(f"kernels in kernel files with more than {MAX_KERNEL_ARGS} parameters (target 0)",
+           len(kernel_args), not kernel_args, kernel_args)
     return 0 if met else 1
 
 

@@ -1,4 +1,4 @@
-"""Microbenchmark of the team-plan kernels (`crh_opt.teamplan`): median wall times.
+"""Microbenchmark of the team-plan kernels (`crh_opt.team.plan`): median wall times.
 
 Run ``python benchmarks/bench_teamplan.py [--repeat R] [--seeds S]``. For each family and seed
 it forms pair teams at t = 0 and times: a cold `plan_routes` (no warm start), a warm-started one
@@ -19,17 +19,12 @@ from functools import partial
 
 import numpy as np
 
-from crh_opt.families import get_family
-from crh_opt.problem import target_arrays
-from crh_opt.teamplan import (
-    TeamArrays,
-    TeamPlan,
-    form_teams,
-    plan_headings,
-    plan_routes,
-    rollout_values,
-    team_arrays,
-)
+from crh_opt.objective import target_arrays
+from crh_opt.team.arrays import TeamArrays, team_arrays
+from crh_opt.team.grouping import form_teams
+from crh_opt.team.plan import TeamPlan, plan_routes
+from crh_opt.team.rollout import plan_headings, rollout_values
+from crh_opt.workflow.families import get_family
 
 TARGETS_MS = {
     ("m10n50", "warm"): 3.0,

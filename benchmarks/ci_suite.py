@@ -25,7 +25,7 @@ adjacent reference cancels that drift where one measured at the start cannot. Th
 a ratio exceeds ``TIME_LIMIT`` (1.5) times its baseline ratio. Timings shorter than
 ``MIN_GATED`` times the reference (four references, ~200 ms) are recorded but not gated: on this
 class of shared machine a single mission's ratio of 1-4 references varied by up to 1.9x between
-back-to-back runs of unchanged code (2026-12-15: 0-2 of the 50 gated figures over the limit in
+back-to-back runs of unchanged code (0-2 of the 50 gated figures over the limit in
 each of four runs of one commit), while the per-formulation and per-method totals (10-35
 references) stay within about 10 %, so the gate holds the totals and the longer computations.
 
@@ -49,8 +49,8 @@ from typing import Any, TypeVar
 import numpy as np
 
 from crh_opt import load_scenario, simulate
-from crh_opt.families import FAMILIES
 from crh_opt.fileio import atomic_write_text
+from crh_opt.workflow.families import FAMILIES
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -107,7 +107,7 @@ def reference_workload() -> float:
 
 def warm_up() -> None:
     """Run every case once, untimed (compiles or loads the kernels, warms lazy imports)."""
-    from crh_opt.bounding import compute_bound
+    from crh_opt.workflow.bounding import compute_bound
 
     for sc in cases():
         compute_bound(sc, "exhaustive")
@@ -154,7 +154,7 @@ def run(repeats: int = REPEATS) -> tuple[dict[str, float], dict[str, float]]:
         Quality figures (name -> reward/bound) and times (name -> CPU seconds; ``reference``
         is the reference computation's).
     """
-    from crh_opt.bounding import compute_bound
+    from crh_opt.workflow.bounding import compute_bound
 
     # The machine's speed drifts during a run (a shared VM: turbo at the start, neighbours
     # later), so each timing is divided by a reference measured right before it, and stored
@@ -290,10 +290,13 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     baseline = json.loads(BASELINE.read_text())
     base = baseline["figures"]
-    failed = check("quality", quality, base, lambda v, ref: v < ref - TOLERANCE,
-                   f"more than {TOLERANCE} below")
+    # The limits are the baseline's own: a baseline is accepted together with its gates.
+    tolerance = float(baseline.get("tolerance", TOLERANCE))
+    time_limit = float(baseline.get("time_limit", TIME_LIMIT))
+    failed = check("quality", quality, base, lambda v, ref: v < ref - tolerance,
+                   f"more than {tolerance} below")
     for name, ref in sorted(base.items()):
-        if name in quality and quality[name] > ref + TOLERANCE:
+        if name in quality and quality[name] > ref + tolerance:
             print(f"improved: {name}: {quality[name]:.4f} > baseline {ref:.4f} "
                   "(update the baseline)")
     all_ratios = baseline.get("time_ratios", {})
@@ -301,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
     ungated = set(all_ratios) - set(base_ratios)
     failed += check("time/reference", {k: v for k, v in ratios.items() if k not in ungated},
                     base_ratios,
-                    lambda v, ref: v > TIME_LIMIT * ref, f"limit {TIME_LIMIT}x the baseline")
+                    lambda v, ref: v > time_limit * ref, f"limit {time_limit}x the baseline")
     for line in failed:
         print(f"REGRESSION {line}", file=sys.stderr)
     checked = len(base) + len(base_ratios)

@@ -51,9 +51,9 @@ from scipy.optimize import linprog
 
 from bounds.certified import certified, probability_profile, relaxation
 from bounds.options import CertifiedOptions
-from crh_opt.families import Family, get_family
-from crh_opt.reward import reward
-from crh_opt.scenario import Scenario
+from crh_opt.model import Scenario, reward
+from crh_opt.workflow.families import get_family
+from crh_opt.workflow.family import Family
 
 
 def _capture_factors(sc: Scenario, nt: np.ndarray, nr: np.ndarray
@@ -104,7 +104,7 @@ def sync_lp(sc: Scenario, slots: int, sync: bool = True) -> dict[str, Any]:
     rj = [sc.target_array(q) for q in ("reward", "deadline", "alpha", "beta")]
     rew = reward(np.maximum(theta[:, None], appear[None, :]), *(a[None, :] for a in rj))
     allowed = (theta[:, None] + rel.delta > appear[None, :]) & (theta[:, None] <= close[None, :])
-    m = sum(c[3].size for c in rel.classes)
+    m = sum(c.vehicles.size for c in rel.classes)
     nsl = nn * k
     # Row blocks: waiting and served conservation per (vehicle, node, slot); one role per
     # (vehicle, target); sources; then the sync equalities per (node, slot) and one row per
@@ -132,7 +132,8 @@ def sync_lp(sc: Scenario, slots: int, sync: bool = True) -> dict[str, Any]:
     t_idx = np.arange(k)
     credit = rel.credit.T.reshape(-1)
     v = 0
-    for offsets, _order, last, members, starts in rel.classes:
+    for cls in rel.classes:
+        offsets, last, members, starts = cls.offsets, cls.end_slot, cls.vehicles, cls.starts
         src, dst = [], []
         for a in range(nn):
             for b in range(nn):

@@ -1,4 +1,4 @@
-"""Formulation study (issue 6): CRH formulations against the exhaustive-search bound, and CRH
+"""Formulation study: CRH formulations against the exhaustive-search bound, and CRH
 against the explicit-assignment baseline on missions with emerging targets and failures.
 
 Usage::
@@ -13,16 +13,15 @@ sweep rows; the verdicts against the issue's targets are computed, not typed.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
-import sys
-from pathlib import Path
 
-from crh_opt.fileio import atomic_write_text
-from crh_opt.sweep import code_version, expand, read_rows, run_sweep
-from crh_opt.sweep_report import markdown, summarize, write_report
+from benchmarks import common
+from crh_opt.render.sweep_report import markdown, write_report
+from crh_opt.workflow.sweep import code_version, read_rows, run_sweep
+from crh_opt.workflow.sweep_report import summarize
+from crh_opt.workflow.tasks import expand
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = common.ROOT
 
 FORMULATIONS = ["paper", "consistent", "turn-cost", "turn-cost:turn_weight=3", "wait",
                 "lookahead", "lookahead:discount=0.8", "lookahead-visits",
@@ -58,7 +57,7 @@ def _verdicts(rows: list[dict]) -> list[str]:
 
 def _choice(rows: list[dict]) -> list[str]:
     """Which formulation the measurement picks, and what `recommended` currently is."""
-    from crh_opt.plugins import FORMULATIONS as REGISTRY
+    from crh_opt.crh import FORMULATIONS as REGISTRY
 
     groups = [g for g in summarize(rows) if g["reward_ratio"]["n"]]
     ranked = sorted(groups, key=lambda g: (g["reward_ratio"]["min"] >= 0.85,
@@ -118,13 +117,18 @@ def main(argv: list[str] | None = None) -> int:
     int
         0.
     """
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    return common.main("formulations", __doc__ or "", configure, run_benchmark, argv)
+
+
+def configure(ap: argparse.ArgumentParser) -> None:
+    """The study's options."""
     ap.add_argument("--seeds", type=int, default=200, help="m2n4 missions per formulation")
     ap.add_argument("--policy-seeds", type=int, default=60, help="missions per policy family")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--out", default=str(ROOT / "reports" / "formulations"))
-    args = ap.parse_args(argv)
-    command = "python -m benchmarks.formulations " + " ".join(argv or sys.argv[1:])
+
+
+def run_benchmark(args: argparse.Namespace, command: str) -> common.Report:
+    """Run both sweeps and make the report (the sweep summary, the verdicts, the policies)."""
     sweeps = ROOT / "reports" / "sweeps"
     sweeps.mkdir(parents=True, exist_ok=True)
     a_path, b_path = sweeps / "formulations_m2n4.jsonl", sweeps / "policies.jsonl"
@@ -151,17 +155,18 @@ def main(argv: list[str] | None = None) -> int:
         f"policy sweep {stats_b.ran} in {stats_b.elapsed_s:.1f} s (2 worker processes; 0 means "
         "every row was already in the sweep file). Sweep files: `reports/sweeps/`.",
     ]
-    summary = write_report(rows_a, args.out, "CRH formulations compared (issue 6)", command,
-                           extra=extra)
-    doc = json.loads(Path(args.out + ".json").read_text())
-    doc["policy_groups"] = summarize(rows_b)
-    atomic_write_text(args.out + ".json", json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    # The sweep report's figure (it also writes the summary's .md and .json, which the
+    # report written next replaces with the same text and a fuller document).
+    summary = write_report(rows_a, args.out, "CRH formulations compared", command, extra=extra)
+    doc = {"format": "crh-sweep-summary/1", "groups": summary,
+           "policy_groups": summarize(rows_b)}
     for g in summary:
         print(f"{g['formulation']:28} mean {g['reward_ratio']['mean']:.4f} worst "
               f"{g['reward_ratio']['min']:.4f} time {g['time_ratio_to_best']['mean']:.3f}/"
               f"{g['time_ratio_to_best']['max']:.3f} visited {g['stationary_share']:.3f}")
     print("\n".join(_policy_table(rows_b)))
-    return 0
+    return common.Report(doc, markdown(summary, "CRH formulations compared", command, extra),
+                         files=[args.out + ".png"])
 
 
 if __name__ == "__main__":

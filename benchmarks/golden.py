@@ -8,9 +8,9 @@ Usage (from the repository root)::
 The set covers every registered formulation with its default solver and both baseline policies
 on three families (2 vehicles; 4 vehicles with emerging targets and a failure; 4 vehicles with
 moving targets) with three seeds each and on five shipped scenarios (teams of three, joining
-vehicles, vanishing and moving targets, Fig. 4), and every bound method on a few missions. A mission is
-recorded as its sweep row (`crh_opt.sweep.run_task`) and the SHA-256 of its whole result
-(`MissionResult.to_json(timing=False)`: every step's headings, every capture), both without
+vehicles, vanishing and moving targets, Fig. 4), and every bound method on a few missions.
+A mission is recorded as its sweep row (`crh_opt.sweep.run_task`) and the SHA-256 of its whole
+result (`MissionResult.to_json(timing=False)`: every step's headings, every capture), both without
 the fields that record wall-clock time. A bound is recorded as its ``crh-bound/1`` document
 without timing. The comparison is exact: the same bytes, not a tolerance.
 """
@@ -49,9 +49,10 @@ def _imports() -> Any:
         from crh_opt.workflow.bounding import compute_bound
         from crh_opt.workflow.families import get_family
     except ImportError:
-        from crh_opt import sweep  # type: ignore[no-redef]
         from crh_opt.bounding import compute_bound  # type: ignore[no-redef]
         from crh_opt.families import get_family  # type: ignore[no-redef]
+
+        from crh_opt import sweep  # type: ignore[no-redef]
     formulations = getattr(plugins, "FORMULATIONS", None)
     if formulations is None:
         from crh_opt.crh.formulations import FORMULATIONS as formulations
@@ -78,8 +79,13 @@ def strip(value: Any) -> Any:
     return value
 
 
-def mission_rows() -> list[dict[str, Any]]:
+def mission_rows(only: str | None = None) -> list[dict[str, Any]]:
     """Every golden mission's row and result digest, in a fixed order.
+
+    Parameters
+    ----------
+    only : str, optional
+        Keep the missions whose label starts with this (a family, or a shipped scenario).
 
     Returns
     -------
@@ -96,6 +102,8 @@ def mission_rows() -> list[dict[str, Any]]:
                   lambda n=name: crh_opt.load_scenario(ROOT / "scenarios" / f"{n}.json"))
                  for name in SCENARIOS]
     for label, where, scenario in missions:
+        if only and not label.startswith(only):
+            continue
         sc = scenario()
         for policy, formulation in methods:
             form = formulation if policy == "crh" else "paper"
@@ -148,6 +156,9 @@ def compare(name: str, now: list[dict[str, Any]]) -> list[str]:
         One line per differing or missing entry (empty: identical).
     """
     then = json.loads((GOLDEN / f"{name}.json").read_text())
+    ids = {r["id"] for r in now}
+    if name == "missions" and len(ids) < len(then):  # a --missions subset
+        then = [r for r in then if r["id"] in ids]
     before = {r["id"]: r for r in then}
     after = {r["id"]: r for r in now}
     problems = [f"{name}: {k} missing now" for k in before if k not in after]
@@ -156,7 +167,8 @@ def compare(name: str, now: list[dict[str, Any]]) -> list[str]:
         a = json.dumps(before[key], sort_keys=True)
         b = json.dumps(after[key], sort_keys=True)
         if a != b:
-            problems.append(f"{name}: {key} differs:\n    recorded {a[:400]}\n    now      {b[:400]}")
+            problems.append(
+                f"{name}: {key} differs:\n    recorded {a[:400]}\n    now      {b[:400]}")
     return problems
 
 
@@ -177,8 +189,12 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--write", action="store_true", help="record instead of comparing")
     parser.add_argument("--only", choices=("missions", "bounds"), help="one part only")
+    parser.add_argument("--missions", metavar="PREFIX",
+                        help="check only the missions whose label starts with PREFIX")
     args = parser.parse_args(argv)
-    parts = {"missions": mission_rows, "bounds": bound_rows}
+    if args.write and args.missions:
+        parser.error("--write records the whole set; --missions checks a subset")
+    parts = {"missions": lambda: mission_rows(args.missions), "bounds": bound_rows}
     problems: list[str] = []
     for name, build in parts.items():
         if args.only and name != args.only:

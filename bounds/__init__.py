@@ -1,13 +1,22 @@
-"""Reward upper bounds and time lower bounds of the step-probability model (Section III-B).
+"""Reward upper bounds, completion-time lower bounds, and the feasible sequences beside them.
 
-The built-in methods are entry points of the group ``crh_opt.bounds`` (`bounds.registry`); run
-one by name with `crh_opt.bounding.compute_bound`. Every method takes a scenario or a
-`bounds.model.StepModel` and returns a `bounds.result.BoundResult`:
+Two different quantities are bounded (docs/bounds.md, *Two different quantities*):
 
-- ``exhaustive``: the paper's exhaustive search, exact (branch and bound; `bounds.exhaustive`);
-- ``assignment``: OR-Tools linear-assignment relaxation, any N and M (`bounds.assignment`);
-- ``lp``: time-indexed LP relaxation with pair rows, cvxpy (`bounds.lp`).
+- the optimum of the *step model* of Section III-B (`bounds.model`: one visit at a time, the
+  capture timed at the lead's arrival, step probability p_max within d* else p_min, targets
+  present at the start; teams of b, joining vehicles and vanishing targets as documented there),
+  by the methods ``exhaustive`` (the paper's search, exact: `bounds.exhaustive`), ``assignment``
+  (`bounds.assignment`), ``lp`` (`bounds.lp`) and ``route`` (`bounds.route`);
+- the expected reward of *every* controller in the simulator, by ``certified``
+  (`bounds.certified`): continuous g, disk entries, any paths, emerging targets, failures.
 
-Each result also carries a completion-time lower bound valid for any N (`bounds.timebound`) and a
-feasible sequence's value (`bounds.feasible`), so the bound's tightness is always reported.
+The methods are entry points of the group ``crh_opt.bounds`` (`bounds.registry`); run one by
+name with `crh_opt.workflow.bounding.compute_bound`. Each takes a scenario (or, for the
+step-model methods, a `bounds.model.StepModel`), is configured by its frozen options
+(`bounds.options`) and returns a `bounds.result.BoundResult`; the step-model results also carry
+a completion-time lower bound (`bounds.timebound`) and a feasible sequence's value
+(`bounds.feasible`). `bounds.emerging` bounds, in expectation, what a causal controller can get
+from targets that appear at random places. Every search stops on work, never on the clock
+unless asked; the compiled parts are in `bounds.kernels`. Moving targets are refused by every
+method (status ``unsupported``).
 """

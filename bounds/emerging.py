@@ -1,53 +1,12 @@
 """A causal ceiling on what any controller can expect from targets that appear at random places.
 
-The certified bound (`bounds.certified`) treats a target that appears during the mission as
-known from the start, so it holds for every causal controller, but says nothing of how much of
-such a target's value a controller that does *not* know where it will appear can collect. This
-module bounds that, in expectation over the target's position, for the families' model of
-emerging targets: target j appears at ``a_j`` at a point drawn uniformly from the square
-``[0, L]^2`` (``L`` = ``area``), independently of everything before ``a_j``. Its reward (2) and
-deadline may be known (conditioning on them only helps the controller).
-
-Derivation
-----------
-Fix everything before ``a_j``: the vehicles' positions ``x_i`` at ``a_j`` (M of them not failed
-by then; a vehicle that joins later is placed at its joining point, which it cannot leave before
-it joins) are then independent of the target's position u. Let ``D2(u)`` be the second-smallest
-of the ``|u - x_i|``. A capture happens at the lead's entry into the disk, at ``a_j + w`` for some
-``w >= 0``, and is worth ``R_j(a_j + w) p(h)``, ``h`` the helper's distance from u then, p the
-capture probability (5). Either the lead is the vehicle nearest to u at ``a_j``; then every other
-vehicle, the helper included, was at least ``D2`` away and ``h >= (D2 - V w)^+`` (V the largest
-speed). Or it is not; then the lead itself was at least ``D2`` away, so ``w >= (D2 - s_j)^+ / V``
-(``s_j`` the disk's radius) and p is at most ``p_hat_j(0)``. Either way the capture is worth at
-most
-
-    phi_j(D2) = max( max_{w >= 0} R_j(a_j + w) p_hat_j((D2 - V w)^+),
-                     R_j(a_j + (D2 - s_j)^+ / V) p_hat_j(0) ),
-
-where ``p_hat_j(h)`` is the largest probability any pair (or a lone vehicle, ``single_p_min``)
-has for target j at helper distance h, and ``R_j`` is 0 after T or once the target has gone.
-``phi_j`` is non-increasing. For b_j > 2 the probability comes from the farthest helper, which
-is at least as far as the nearest, so the same ``phi_j`` bounds it.
-
-Now average over u. For every r, the points u of the square with at least two vehicles within r
-are covered at least twice by the M disks of radius r, whose areas add up to ``M pi r^2``, so
-``P(D2 <= r) <= min(1, M pi r^2 / (2 L^2))``: the distribution of ``D* = rho sqrt(U)``, U
-uniform on [0, 1], ``rho = sqrt(2 L^2 / (pi M))``. For a non-increasing ``phi``,
-``E[phi(D2)] = phi(inf) + int (-d phi)(r) P(D2 <= r)``, so ``E[phi_j(D2)] <= E[phi_j(D*)]``: the
-best the vehicles can do is to have every pair's surroundings be disjoint disks of area
-``2 L^2 / M``. With fewer than two vehicles, ``D2 = inf`` and the ceiling is
-``R_j(a_j) p_hat_j(inf)``.
-
-The sum over emerging targets of ``E[phi_j(D*)]`` bounds the expected reward of every causal
-controller from them (linearity of expectation; each target's capture is worth at most its
-``phi_j`` whatever else happens). It is a ceiling *in expectation*: on one mission a controller
-may do better by luck, so it is compared with means over many missions of a family.
-
-Numerics keep it a bound: the maximum over w is taken on a grid ``w_k = k W / K`` with
-``R_j(a_j + w_k) p_hat_j((d - V w_{k+1})^+)`` on each cell (R non-increasing, p_hat
-non-increasing in its argument), plus ``R_j(a_j + W) p_hat_j(0)`` for ``w >= W`` (``W = rho /
-V``, where any helper can be at 0); the expectation over ``U`` is a left Riemann sum of a
-non-increasing function of U.
+For the families' model of emerging targets (target j appears at ``a_j`` at a uniform point of
+the square ``[0, L]^2``, independent of the mission so far), a capture is worth at most a
+non-increasing ``phi_j(D2)`` of the distance ``D2`` to the second-nearest vehicle, and
+``P(D2 <= r) <= M pi r^2 / (2 L^2)``, so ``E[phi_j(D2)] <= E[phi_j(rho sqrt(U))]`` with ``rho =
+sqrt(2 L^2 / (pi M))``: that expectation is the ceiling, a bound *in expectation* for every
+causal controller. The grids keep it a bound (cell-wise maxima, a left Riemann sum of a
+non-increasing function). Derivation: docs/bounds.md, *Emerging targets: the causal ceiling*.
 """
 
 from __future__ import annotations
@@ -59,10 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from crh_opt.capture import capture_probability
 from crh_opt.errors import OptionError
-from crh_opt.reward import reward
-from crh_opt.scenario import CaptureTable, Scenario, Target
+from crh_opt.model import CaptureTable, Scenario, Target, capture_probability, reward
 
 
 @dataclass(frozen=True)
@@ -72,7 +29,7 @@ class EmergingCeiling:
     Attributes
     ----------
     value : float
-        Sum over emerging targets of their ceilings (module docstring).
+        Sum over emerging targets of their ceilings (docs/bounds.md).
     per_target : dict
         Target id -> its ceiling.
     hindsight : float

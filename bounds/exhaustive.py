@@ -1,61 +1,33 @@
 """The paper's exhaustive-search bound (Section III-B), exact and fast.
 
-The model is `bounds.model`'s: every order of the targets present at t = 0 and every (lead,
-helper) choice per visit (the lead alone for M = 2, exactly the paper's search; M (M - 1) ordered
-pairs for M > 2, the other vehicles holding position), scored with the step probability. The
-bound is the largest total over all sequences; ``min_completion_time`` is the smallest last-visit
-time over all sequences (the paper's "ES time lower bound").
-
-Both are found by depth-first branch and bound (`bounds.kernels.branch_and_bound.search`),
-children ordered most promising first:
-
-- *reward*: a node is pruned when its collected reward plus an upper bound on what the remaining
-  targets can add (the maximum-weight assignment of remaining targets to remaining visit
-  positions, each position at its earliest possible time; derivation in
-  `bounds.kernels.node_bounds`) falls below the incumbent. The first incumbent comes from
-  `bounds.feasible`. A partial sequence is also dropped when another one reached the same state
-  (the same visited targets, the same vehicle positions, identical vehicles interchangeable) no
-  later and with no less reward (`bounds.kernels.memo`: the continuations of the two are the same
-  visits, shifted in time, and rewards do not grow with time).
-- *completion time*: a separate search, because pruning on reward says nothing about time: a node
-  is pruned when a lower bound on its last visit time (``max_j E_j``, the spanning-tree bound
-  from the node's state and, for two vehicles of equal speed, the separation tree and the
-  shortest Hamiltonian path less the separation) exceeds the earliest completion found so far.
-
-With two vehicles of equal speed, the separation argument (`bounds.kernels.node_bounds`: the
-vehicle that did not lead a visit stays within the vehicles' current separation of that visit's
-target) also raises the earliest times of the reward bound's visit positions. A child's bound is
-computed only as far as needed to prune it (the cheap part first).
-
-Pruning is exact (a relative slack of 1e-9 guards floating point), so it never changes either
-result; the tests check it against plain enumeration (``prune=False``).
-
-Emerging targets (``appears_at > 0``) are not in the paper's bound and not in this one; the status
-names them. Models it cannot search are refused with status ``unsupported`` and no bound: moving
-targets, and targets needing teams of b > 2 vehicles (the search enumerates (lead, helper) pairs;
-the relaxations bound teams, `bounds.relaxation`).
-
-Both searches share a work budget, ``max_nodes`` generated nodes: one that cannot
-finish within it stops (status ``node_limit``) at the same point on every run, and its result is
-null rather than a guess. An opt-in wall-clock ``time_limit`` can stop them too; the status then
-starts ``time_limit`` and says the result is not reproducible.
+Over every order of the targets present at t = 0 and every (lead, helper) choice per visit (the
+step model, `bounds.model`), the bound is the largest total and ``min_completion_time`` the
+smallest last-visit time (the paper's "ES time lower bound"). Both are found by depth-first
+branch and bound (`bounds.kernels.branch_and_bound.search`): nodes are pruned by exact node
+bounds (`bounds.kernels.node_bounds`) and dominated partial sequences dropped
+(`bounds.kernels.memo`), which never changes either result; the tests check it against plain
+enumeration (``prune=False``). Moving targets and teams of b > 2 are refused (``unsupported``).
+Both searches share a work budget, ``max_nodes``: one that cannot finish within it stops
+(``node_limit``) at the same point on every run, with a null result; an opt-in ``time_limit``
+can stop them too (not reproducible). Derivation: docs/bounds.md, *The exhaustive search*.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bounds.feasible import shared_feasible
-from bounds.model import StepModel
+from bounds.feasible import Feasible, shared_feasible
+from bounds.model import KernelArrays, StepModel, Visit
 from bounds.options import ExhaustiveOptions
 from bounds.result import BoundResult, unsupported_status, with_model_status
 from bounds.timebound import completion_time_lower_bound
 
-CHECK_EVERY = 256
+if TYPE_CHECKING:
+    from bounds.kernels.branch_and_bound import SearchResult
 # log2 of the reward search's dominance table slots (`bounds.kernels.memo`): at most this, and
 # no more than a model of N targets needs (`memo_bits`). 2**16 slots (4-5 MB at M <= 3) drop as
 # many partial sequences at N = 14, M = 2 as 2**20; the completion-time search runs without the
@@ -130,7 +102,7 @@ def sequence_count_log10(num_targets: int, num_vehicles: int) -> float:
 
 def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
                shared: dict[str, Any] | None = None) -> BoundResult:
-    """Run the exhaustive search (module docstring).
+    """Run the exhaustive search (docs/bounds.md, *The exhaustive search*).
 
     Parameters
     ----------
@@ -150,6 +122,9 @@ def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
 
     opts = options or ExhaustiveOptions()
     shared = shared if shared is not None else {}
+    early = unsupported_status(model, teams=False) if model.unsupported else None
+    if early is not None:  # nothing to search: answer before compiling any kernel
+        return BoundResult("exhaustive", model, None, early, 0.0, 0, info={"jit_s": 0.0})
     jit_s = K.warm_up()
     started = time.perf_counter()
     n, m = model.num_targets, model.num_vehicles
@@ -157,64 +132,38 @@ def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
     log_count = sequence_count_log10(n, m)
     info: dict[str, Any] = {"jit_s": jit_s, "prune": opts.prune,
                             "unpruned_sequences_log10": log_count}
-    refused = unsupported_status(model, teams=False)
+    refused = _refused(model, opts, time_lb, info, started)
     if refused is not None:
-        # The completion-time bound holds for teams of b (`bounds.timebound`), not for moving
-        # targets.
-        return BoundResult("exhaustive", model, None, refused, time.perf_counter() - started, 0,
-                           time_lower_bound=None if model.unsupported else time_lb, info=info)
-    if n == 0:
-        return BoundResult("exhaustive", model, 0.0,
-                           with_model_status("ok: no targets present at the start", model),
-                           time.perf_counter() - started, 0, info=info)
-    if n > opts.max_targets:
-        return BoundResult(
-            "exhaustive", model, None,
-            with_model_status(f"too_large: {n} targets exceed max_targets = {opts.max_targets} "
-                              f"(10^{log_count:.1f} sequences); use assignment or lp", model),
-            time.perf_counter() - started, 0, time_lower_bound=time_lb, info=info)
+        return refused
     deadline = math.inf if opts.time_limit is None else started + opts.time_limit
     feas = shared_feasible(model, opts.feasible_time, shared, opts.feasible_moves)
     info["incumbent_s"] = feas.elapsed_s
     if feas.limit == "time_limit":
         info["incumbent_not_reproducible"] = True
     arrays = model.kernel_arrays()
-    best, seq, leaves, nodes, stop, dropped = K.search(
-        arrays, 0, opts.prune, 2 if opts.prune else 0, feas.value, feas.kernel_sequence,
-        deadline, CHECK_EVERY, opts.max_nodes, memo_bits(n))
+    found = K.search(arrays, K.SearchOptions(
+        K.REWARD, bool(opts.prune), 2 if opts.prune else 0, float(deadline),
+        max_nodes=int(opts.max_nodes), memo_bits=memo_bits(n)), float(feas.value),
+        feas.kernel_sequence)
     reward_s = time.perf_counter() - started
-    info.update(reward_search_s=reward_s, reward_nodes=int(nodes), reward_sequences=int(leaves),
-                reward_dominated=int(dropped))
+    info.update(reward_search_s=reward_s, reward_nodes=int(found.nodes),
+                reward_sequences=int(found.leaves), reward_dominated=int(found.dominated))
     pairs = model.pairs
-    visits = tuple(model.replay([(int(j), int(pairs[q, 0]), int(pairs[q, 1])) for j, q in seq]))
-    value = float(best)
-    replayed = math.fsum(v.reward for v in visits)
-    info["replayed_value"] = replayed
-    status = "ok"
-    min_time = None
-    evaluations = int(leaves)
+    visits = tuple(model.replay([(int(j), int(pairs[q, 0]), int(pairs[q, 1]))
+                                 for j, q in found.sequence]))
+    value = float(found.best)
+    info["replayed_value"] = math.fsum(v.reward for v in visits)
+    status, min_time, evaluations, stop = "ok", None, int(found.leaves), found.status
     if stop:
         status = (f"{_stopped(stop, opts, 'the reward search')}; feasible_value is the best "
                   f"sequence found, not a bound")
     elif opts.min_time:
-        t_seq = feas.earliest_sequence
-        t_inc = math.inf if feas.earliest_completion is None else feas.earliest_completion
-        if visits[-1].time < t_inc:
-            t_seq, t_inc = np.array(seq, dtype=np.int64), visits[-1].time
-        # The budget is shared: the time search gets what the reward search left (at least one
-        # node, since 0 would mean no limit).
-        left = max(opts.max_nodes - int(nodes), 1)
-        key, _tseq, tleaves, tnodes, tstop, tdropped = K.search(
-            arrays, 1, opts.prune, 0, -t_inc, t_seq, deadline, CHECK_EVERY, left, 0)
-        evaluations += int(tleaves)
+        timed = _time_search(arrays, opts, feas, visits, found, deadline)
+        evaluations += int(timed.leaves)
         info.update(time_search_s=time.perf_counter() - started - reward_s,
-                    time_nodes=int(tnodes), time_sequences=int(tleaves),
-                    time_dominated=int(tdropped))
-        if tstop:
-            status = (f"{_stopped(tstop, opts, 'the minimum-completion-time search')}; the "
-                      f"reward bound is exact")
-        else:
-            min_time = float(-key)
+                    time_nodes=int(timed.nodes), time_sequences=int(timed.leaves),
+                    time_dominated=int(timed.dominated))
+        status, min_time = _time_status(timed, opts)
     return BoundResult(
         method="exhaustive",
         model=model,
@@ -231,3 +180,54 @@ def exhaustive(model: StepModel, options: ExhaustiveOptions | None = None,
         info=info,
     )
 
+
+def _refused(model: StepModel, opts: ExhaustiveOptions, time_lb: float | None,
+             info: dict[str, Any], started: float) -> BoundResult | None:
+    """The result without a search: a model it cannot search, no targets, or too many."""
+    n = model.num_targets
+    refused = unsupported_status(model, teams=False)
+    if refused is not None:
+        # The completion-time bound holds for teams of b (`bounds.timebound`), not for moving
+        # targets.
+        return BoundResult("exhaustive", model, None, refused, time.perf_counter() - started, 0,
+                           time_lower_bound=None if model.unsupported else time_lb, info=info)
+    if n == 0:
+        return BoundResult("exhaustive", model, 0.0,
+                           with_model_status("ok: no targets present at the start", model),
+                           time.perf_counter() - started, 0, info=info)
+    if n > opts.max_targets:
+        log_count = info["unpruned_sequences_log10"]
+        return BoundResult(
+            "exhaustive", model, None,
+            with_model_status(f"too_large: {n} targets exceed max_targets = {opts.max_targets} "
+                              f"(10^{log_count:.1f} sequences); use assignment or lp", model),
+            time.perf_counter() - started, 0, time_lower_bound=time_lb, info=info)
+    return None
+
+
+def _time_status(timed: SearchResult, opts: ExhaustiveOptions) -> tuple[str, float | None]:
+    """The status after the completion-time search, and the minimum it found (None: stopped)."""
+    if timed.status:
+        return (f"{_stopped(timed.status, opts, 'the minimum-completion-time search')}; the "
+                f"reward bound is exact"), None
+    return "ok", float(-timed.best)
+
+
+def _time_search(arrays: KernelArrays, opts: ExhaustiveOptions, feas: Feasible,
+                 visits: tuple[Visit, ...], found: SearchResult, deadline: float
+                 ) -> SearchResult:
+    """The minimum-completion-time search, after the reward search ``found``.
+
+    Its incumbent is the earlier of the feasible heuristic's earliest sequence and the reward
+    search's best (``visits``). The node budget is shared: this search gets what the reward
+    search left (at least one node, since 0 would mean no limit).
+    """
+    from bounds import kernels as K
+
+    t_seq = feas.earliest_sequence
+    t_inc = math.inf if feas.earliest_completion is None else feas.earliest_completion
+    if visits[-1].time < t_inc:
+        t_seq, t_inc = np.array(found.sequence, dtype=np.int64), visits[-1].time
+    left = max(opts.max_nodes - int(found.nodes), 1)
+    return K.search(arrays, K.SearchOptions(K.COMPLETION, bool(opts.prune), 0, float(deadline),
+                                            max_nodes=left), -float(t_inc), t_seq)

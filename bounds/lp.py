@@ -1,46 +1,10 @@
 """Time-indexed LP relaxation (cvxpy): an upper bound on the step model, tighter than assignment.
 
-Formulation
------------
-Cut time at a sorted grid ``G_0 < G_1 < ... < G_{K-1}`` containing every position time ``T_k``
-and every earliest arrival ``E_j`` (`bounds.relaxation`), plus, while the grid has room, the pair
-times ``P_jj'`` below. Slot g is ``[G_g, G_{g+1})`` (the last one unbounded); ``G_0 = T_1`` is the
-earliest any visit can happen. The variables ``Z[j, g]`` in [0, 1] (g < K - 1) stand for
-"target j is visited before ``G_{g+1}``", so ``Z[j, .]`` is non-decreasing and ``Z[j, K-1] = 1``.
-For any sequence, setting Z to these 0/1 values satisfies:
-
-- *earliest arrival*: ``Z[j, g] = 0`` when ``G_{g+1} <= E_j``;
-- *positions*: at most ``K_g = #{k : T_k < G_{g+1}}`` visits happen before ``G_{g+1}`` (the k-th
-  visit is not before ``T_k``), so ``sum_j Z[j, g] <= K_g``;
-- *pairs*: targets j and j' cannot both be visited before ``P_jj'``, the lower bound on the
-  later of their two visit times of `bounds.relaxation` (one lead flying to both, or two leads
-  each flying to its own, or the spanning tree of {root, j, j'} over ``W``). So
-  ``Z[j, g] + Z[j', g] <= 1`` for the last slot g with ``G_{g+1} <= P_jj'`` (earlier slots follow
-  by monotonicity);
-
-and a target visited in slot g collects at most ``F_j(G_g)``, so the sequence's value is at most
-``sum_j sum_g F_j(G_g) (Z[j, g] - Z[j, g-1])``. The LP maximum of this is therefore an upper
-bound on the exhaustive-search optimum.
-
-Without the pair rows the LP equals the assignment bound exactly: its constraint matrix (one row
-per target over its slots, and nested prefix rows over the slots) is the incidence matrix of two
-laminar families, hence totally unimodular, so the LP optimum is an integer point; an exchange
-argument (move the i-th visited target to position i; ``F`` is non-increasing) shows the integer
-optimum is the assignment optimum. ``pairs=False`` is that cross-check (both bounds use the same
-``T_k``, which already include the smallest pair times); the pair rows can only lower the
-value, and do when two valuable targets are close to one vehicle and far from the others, so
-that either one vehicle must fly to both or the other must come a long way.
-
-Certified value
----------------
-The reported bound is not the solver's primal objective but a *safe dual bound*: with the
-solver's multipliers ``y >= 0`` of ``A z <= b`` (clipped at 0) and the box ``0 <= z <= u``,
-weak duality gives ``c z <= y b + sum_i max(0, (c - A^T y)_i) u_i`` for every feasible z, whatever
-the solver's tolerances. It is at least the LP optimum and usually equal to it to ~1e-9.
-
-Teams of b > 2 (`bounds.model`): every row above holds for the team model with its ``E_j``,
-``T_k``, ``P_jj'`` and ``F_j`` (`bounds.relaxation`), so the LP bounds it too. Moving targets are
-refused (status ``unsupported``, no bound).
+Variables ``Z[j, g]`` ("target j is visited before grid time ``G_{g+1}``") with earliest-arrival,
+position and pair rows; a target visited in slot g collects at most ``F_j(G_g)``. Without the
+pair rows the LP equals the assignment bound. The reported bound is a safe dual bound, valid
+for any multipliers whatever the solver's tolerances. Teams of b are bounded too; moving targets
+are refused. Derivation: docs/bounds.md, *The LP relaxation*.
 """
 
 from __future__ import annotations
@@ -85,8 +49,9 @@ def pair_times(model: StepModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return iu[keep], ju[keep], pt[keep]
 
 
-def build_lp(model: StepModel, pairs: bool = True, max_grid: int = 400) -> dict[str, Any]:
-    """The LP of the module docstring in matrix form.
+def build_lp(model: StepModel, pairs: bool = True, max_grid: int = LPOptions.max_grid
+             ) -> dict[str, Any]:
+    """The LP of docs/bounds.md, *The LP relaxation*, in matrix form.
 
     Maximise ``c z + c0`` subject to ``A z <= b``, ``0 <= z <= u``.
 
@@ -109,20 +74,12 @@ def build_lp(model: StepModel, pairs: bool = True, max_grid: int = 400) -> dict[
     n = model.num_targets
     t = position_times(model)
     e = model.earliest_arrival
-    base = np.unique(np.concatenate([t, e]))
     if pairs:
         pj, pk, pt = pair_times(model)
     else:
         pj = pk = np.zeros(0, dtype=np.int64)
         pt = np.zeros(0)
-    extra = np.setdiff1d(np.unique(pt), base)
-    room = max_grid - base.size
-    if room > 0 and extra.size:
-        if extra.size > room:
-            extra = extra[np.linspace(0, extra.size - 1, room).round().astype(np.int64)]
-        grid = np.unique(np.concatenate([base, extra]))
-    else:
-        grid = base
+    grid = lp_grid(np.unique(np.concatenate([t, e])), pt, max_grid)
     kk = grid.size
     f = value_ceiling(model, grid)                       # (N, K), non-increasing along K
     ns = kk - 1                                          # variable slots per target
@@ -134,26 +91,15 @@ def build_lp(model: StepModel, pairs: bool = True, max_grid: int = 400) -> dict[
     c = (f[:, :-1] - f[:, 1:]).ravel()
     c0 = float(f[:, -1].sum())
     u = (grid[None, 1:] > e[:, None]).astype(float).ravel()
-    rows, cols, vals, rhs = [], [], [], []
-    r0 = 0
+    rows = _Rows()
     # Monotone: Z[j, g] - Z[j, g+1] <= 0.
     if ns > 1:
         a = idx[:, :-1].ravel()
-        b_ = idx[:, 1:].ravel()
-        m_rows = np.arange(a.size) + r0
-        rows += [m_rows, m_rows]
-        cols += [a, b_]
-        vals += [np.ones(a.size), -np.ones(a.size)]
-        rhs.append(np.zeros(a.size))
-        r0 += a.size
+        rows.add([a, idx[:, 1:].ravel()], [np.ones(a.size), -np.ones(a.size)], np.zeros(a.size))
     # Positions: sum_j Z[j, g] <= K_g, where it binds.
     cap = np.searchsorted(np.sort(t), grid[1:], side="left")        # #{k: T_k < G_{g+1}}
     for g in np.flatnonzero(cap < n):
-        rows.append(np.full(n, r0))
-        cols.append(idx[:, g])
-        vals.append(np.ones(n))
-        rhs.append(np.array([float(cap[g])]))
-        r0 += 1
+        rows.add_row(idx[:, g], np.ones(n), float(cap[g]))
     # Pairs: Z[j, g*] + Z[j', g*] <= 1 with g* the last slot ending at or before P.
     pair_rows = 0
     if pairs and pt.size:
@@ -163,24 +109,80 @@ def build_lp(model: StepModel, pairs: bool = True, max_grid: int = 400) -> dict[
         live = (u[idx[pj, gstar]] > 0) & (u[idx[pk, gstar]] > 0)
         pj, pk, gstar = pj[live], pk[live], gstar[live]
         pair_rows = int(pj.size)
-        pr = np.arange(pair_rows) + r0
-        rows += [pr, pr]
-        cols += [idx[pj, gstar], idx[pk, gstar]]
-        vals += [np.ones(pair_rows), np.ones(pair_rows)]
-        rhs.append(np.ones(pair_rows))
-        r0 += pair_rows
-    a_mat = sp.csr_matrix(
-        (np.concatenate(vals) if vals else np.zeros(0),
-         (np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64),
-          np.concatenate(cols) if cols else np.zeros(0, dtype=np.int64))),
-        shape=(r0, n * ns))
-    b = np.concatenate(rhs) if rhs else np.zeros(0)
+        rows.add([idx[pj, gstar], idx[pk, gstar]], [np.ones(pair_rows), np.ones(pair_rows)],
+                 np.ones(pair_rows))
+    a_mat, b = rows.matrix(n * ns)
     return {"c": c, "c0": c0, "A": a_mat, "b": b, "u": u, "grid": grid, "pair_rows": pair_rows}
+
+
+def lp_grid(base: np.ndarray, candidates: np.ndarray, max_grid: int) -> np.ndarray:
+    """The LP's time grid: ``base`` plus, while there is room, candidate times spread evenly.
+
+    Parameters
+    ----------
+    base : numpy.ndarray
+        Sorted unique times every grid holds (position times, earliest arrivals).
+    candidates : numpy.ndarray
+        Extra times (the pair times).
+    max_grid : int
+        Most grid points.
+
+    Returns
+    -------
+    numpy.ndarray
+        The sorted grid.
+    """
+    extra = np.setdiff1d(np.unique(candidates), base)
+    room = max_grid - base.size
+    if room <= 0 or not extra.size:
+        return base
+    if extra.size > room:
+        extra = extra[np.linspace(0, extra.size - 1, room).round().astype(np.int64)]
+    return np.unique(np.concatenate([base, extra]))
+
+
+class _Rows:
+    """Rows of ``A z <= b`` collected in order, as coordinate lists."""
+
+    def __init__(self) -> None:
+        self.rows: list[np.ndarray] = []
+        self.cols: list[np.ndarray] = []
+        self.vals: list[np.ndarray] = []
+        self.rhs: list[np.ndarray] = []
+        self.count = 0
+
+    def add(self, cols: list[np.ndarray], vals: list[np.ndarray], rhs: np.ndarray) -> None:
+        """Add ``rhs.size`` rows; row i has the entries ``cols[t][i]``, ``vals[t][i]``."""
+        r = np.arange(rhs.size) + self.count
+        self.rows += [r] * len(cols)
+        self.cols += cols
+        self.vals += vals
+        self.rhs.append(rhs)
+        self.count += rhs.size
+
+    def add_row(self, cols: np.ndarray, vals: np.ndarray, rhs: float) -> None:
+        """Add one row with the entries ``cols``, ``vals``."""
+        self.rows.append(np.full(cols.size, self.count))
+        self.cols.append(cols)
+        self.vals.append(vals)
+        self.rhs.append(np.array([rhs]))
+        self.count += 1
+
+    def matrix(self, width: int) -> tuple[Any, np.ndarray]:
+        """``A`` (scipy CSR, ``width`` columns) and ``b``."""
+        import scipy.sparse as sp
+
+        a_mat = sp.csr_matrix(
+            (np.concatenate(self.vals) if self.vals else np.zeros(0),
+             (np.concatenate(self.rows) if self.rows else np.zeros(0, dtype=np.int64),
+              np.concatenate(self.cols) if self.cols else np.zeros(0, dtype=np.int64))),
+            shape=(self.count, width))
+        return a_mat, np.concatenate(self.rhs) if self.rhs else np.zeros(0)
 
 
 def safe_bound(c: np.ndarray, c0: float, a_mat: Any, b: np.ndarray, u: np.ndarray,
                y: np.ndarray) -> float:
-    """Weak-duality upper bound valid for any multipliers (module docstring, *Certified value*).
+    """Weak-duality upper bound valid for any multipliers (docs/bounds.md, *Certified value*).
 
     Parameters
     ----------
@@ -209,7 +211,7 @@ def safe_bound(c: np.ndarray, c0: float, a_mat: Any, b: np.ndarray, u: np.ndarra
 
 def lp(model: StepModel, options: LPOptions | None = None,
        shared: dict[str, Any] | None = None) -> BoundResult:
-    """Solve the LP relaxation (module docstring) with cvxpy and certify its value.
+    """Solve the LP relaxation (docs/bounds.md, *The LP relaxation*); certify its value.
 
     Parameters
     ----------

@@ -270,6 +270,78 @@ class CertifiedOptions:
             raise OptionError(f"{owner}: smoothing must be in [0, 1), got {s!r}")
 
 
+@dataclass(frozen=True)
+class RouteOptions:
+    """Options of the ``route`` method.
+
+    Attributes
+    ----------
+    max_iterations : int
+        Pricing rounds of the column generation (each one a valid bound; the least is kept).
+    slots : int
+        Most time slots of the DP grid.
+    max_labels : int
+        Most labels (layers x targets x pairs x helper regions x slots) the DP may allocate;
+        the grid is coarsened, then the layers capped, to stay within it (20 bytes a label:
+        value, predecessor, earliest time).
+    max_steps : int
+        Most layers (visits) the DP follows; later visits are bounded by the value ceilings.
+    max_targets : int
+        Largest N the DP runs for (its work grows as N^3 S slots); above it the method returns
+        the assignment bound (status says so).
+    max_vehicles : int
+        Largest M the DP runs for (it tracks the pair of each visit: M (M - 1) pairs); above
+        it, and for teams of b > 2, the method returns the assignment bound.
+    ng_size : int
+        For M >= 4 interchangeable vehicles (`bounds.route.pooled`): each label remembers
+        which of the ``ng_size - 1`` targets nearest its own the walk has visited, and does not
+        revisit them (labels times ``2^(ng_size - 1)``).
+    horizon : float
+        The grid ends at ``t0 + horizon * (feasible completion - t0)``; later visits count at
+        the last grid point.
+    tolerance : float
+        Relative gap between the Lagrangian bound and the master LP at which the column
+        generation stops.
+    time_limit : float or None
+        Opt-in wall-clock limit of the column generation, seconds (None: off). The bound stays
+        valid when it stops it (the status says ``not reproducible``).
+    feasible_time : float or None
+        Opt-in wall-clock limit of the feasible-sequence heuristic, seconds (None: off).
+    """
+
+    max_iterations: int = 60
+    slots: int = 400
+    max_labels: int = 12_000_000
+    max_steps: int = 40
+    max_targets: int = 24
+    max_vehicles: int = 3
+    ng_size: int = 2
+    horizon: float = 1.3
+    tolerance: float = 1e-4
+    time_limit: float | None = None
+    feasible_time: float | None = None
+
+    def __post_init__(self) -> None:
+        owner = "bound route"
+        for name in ("time_limit", "feasible_time"):
+            object.__setattr__(self, name, optional_seconds(getattr(self, name), name, owner))
+        positive_count(self.max_iterations, "max_iterations", owner)
+        positive_count(self.slots, "slots", owner, low=2)
+        positive_count(self.max_labels, "max_labels", owner)
+        positive_count(self.max_steps, "max_steps", owner)
+        positive_count(self.max_vehicles, "max_vehicles", owner, low=2)
+        positive_count(self.ng_size, "ng_size", owner)
+        positive_count(self.max_targets, "max_targets", owner)
+        for name in ("horizon", "tolerance"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                math.isfinite(value) and value > 0
+            ):
+                raise OptionError(f"{owner}: {name} must be a finite number > 0, got {value!r}")
+        if self.horizon < 1.0:
+            raise OptionError(f"{owner}: horizon must be >= 1, got {self.horizon!r}")
+
+
 def build(cls: type[T], values: Mapping[str, Any] | None, method: str) -> T:
     """Instantiate a method's options dataclass (`crh_opt.options.build_options`).
 

@@ -1,8 +1,9 @@
 """The built-in bound methods' registry entries.
 
 Each is registered in pyproject.toml as an entry point of the group ``crh_opt.bounds``; the core
-runs them by name (`crh_opt.bounding.compute_bound`). An entry's function takes a `Scenario` or
-a `bounds.model.StepModel`; the step model is built once per mission and kept in ``shared``.
+runs them by name (`crh_opt.workflow.bounding.compute_bound`). An entry's function takes a
+`Scenario` or a `bounds.model.StepModel`; the step model is built once per mission and kept in
+``shared``.
 """
 
 from __future__ import annotations
@@ -11,9 +12,14 @@ import importlib
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from bounds.options import AssignmentOptions, CertifiedOptions, ExhaustiveOptions, LPOptions
-from bounds.route import RouteOptions
-from crh_opt.plugins import BoundSpec
+from bounds.options import (
+    AssignmentOptions,
+    CertifiedOptions,
+    ExhaustiveOptions,
+    LPOptions,
+    RouteOptions,
+)
+from crh_opt.workflow.bounding import BoundSpec
 
 if TYPE_CHECKING:
     from bounds.result import BoundResult

@@ -1,59 +1,10 @@
 """What every relaxation of the step model starts from: visit-time lower bounds and value ceilings.
 
-Notation as in `bounds.model`: start time ``t0``, vehicles at ``x_i`` with speeds ``V_i``, targets
-``y_j``, ``d_ij = |x_i - y_j|``, ``W`` = sum of the two largest speeds, ``R_j`` non-increasing.
-
-Earliest visit of one target
-    ``E_j = t0 + min_i d_ij / V_i``: the lead flies at most at full speed.
-
-Position times ``T_k`` (lower bound on the time of the k-th visit of any sequence)
-    (i) ``T_k >=`` the k-th smallest ``E_j`` (k distinct targets are visited by then);
-    (ii) by the k-th visit the leads' paths have passed through k targets. Contract the vehicle
-    starts into one root; each vehicle's polyline (start, then the targets it led, in order) is
-    no longer than its path, and these polylines form a tree spanning the root and the k
-    targets. Each non-root node's parent edge is at least ``nn_j = min(r_j, min_{j' != j}
-    |y_j - y_j'|)`` with ``r_j = min_i d_ij``, and at least one node hangs from the root at
-    cost ``r_c``. During a visit only the lead and the helper move, so the total path length
-    by time T is at most ``W (T - t0)``. Hence
-    ``T_k >= t0 + min_c [r_c + (sum of the k - 1 smallest nn_j, j != c)] / W``;
-    (iii) for k = N the tree spans every target, so ``T_N >= t0 + MST(root + all targets) / W``
-    (`bounds.model.StepModel.tree_length`);
-    (iv) for k >= 2, with the pair times ``P`` below: the first k visits contain some target j
-    and k - 1 others, the latest of which is visited no earlier than ``P_jj'``, so
-    ``T_k >= min_j`` (the (k-1)-th smallest of ``P_jj'`` over ``j' != j``).
-    ``T`` is made non-decreasing (the k-th visit is never before the (k-1)-th).
-
-Pair time ``P_jj'`` (lower bound on the later of the visits to j and j', in any sequence)
-    If one vehicle a leads both, it flies from ``x_a`` to the first and then to the second:
-    ``>= t0 + (min(d_aj, d_aj') + |y_j - y_j'|) / V_a``. If a leads j and b != a leads j', the
-    later visit is no earlier than either lead's own flight: ``>= max(A_aj, A_bj')`` with
-    ``A_aj = t0 + d_aj / V_a`` (a vehicle never gets farther than ``V (t - t0)`` from its start).
-    So ``P_jj'`` is at least the minimum of these over the choices of leads, and at least
-    ``t0 + L_jj' / W`` with ``L_jj' = min(r_j + r_j', min(r_j, r_j') + |y_j - y_j'|)``, the
-    spanning tree of {root, j, j'} (the argument of (ii) for two targets).
-
-Value ceiling ``F_j(T)`` (most target j can collect if visited at some ``tau >= T``)
-    For the ordered pair (a, b): the visit needs ``tau >= A_ab = t0 + d_aj / V_a``, and the
-    helper, having moved at most ``V_b (tau - t0)``, is within ``d*`` of ``y_j`` only if
-    ``tau > B_ab = t0 + (d_bj - d*_jab) / V_b``. With R non-increasing,
-    ``F_j(T) = max_ab max(p_max_jab R_j(max(T, A_ab, B_ab)), p_min_jab R_j(max(T, A_ab)))``,
-    non-increasing in T and constant for ``T <= E_j``.
-
-If target j is the k-th visit of a sequence, it collects at most ``F_j(T_k)``.
-
-Teams of b > 2 (the team model of `bounds.model`)
-    Every argument above holds with ``W`` the sum of the ``c`` largest speeds, ``c`` the most
-    vehicles that move during one visit (`bounds.model.StepModel.movers`):
-    ``E_j`` and the pair times only use the leads' own flights (a vehicle is never farther than
-    ``V (t - t0)`` from its start, whatever it did as a helper); the tree arguments (ii)-(iv)
-    bound the total distance flown by time T, and during a visit the lead and its ``b_j - 1``
-    helpers move, at most ``c`` vehicles, so that total is at most ``W (T - t0)``. For the value
-    ceiling, a visit of j by lead a with helpers H collects ``p_max_jaf`` only if its farthest
-    helper f is within ``d*_jaf``, so ``tau > B_af`` for the pair (a, f), and ``p_min_jaf``
-    otherwise: both are terms of the maximum over ordered pairs, so ``F_j`` bounds it. A target
-    with ``b_j > M`` is visited by its lead alone for ``single_p_min_j R_j(tau)``,
-    ``tau >= E_j``, so for it ``F_j(T) = single_p_min_j R_j(max(T, E_j))``. Hence the
-    assignment and LP relaxations bound the team model unchanged.
+``E_j``, the earliest visit of target j; the position times ``T_k``, lower bounds on the time of
+the k-th visit of any sequence; the pair times ``P_jj'``, on the later of the visits to j and
+j'; and the value ceilings ``F_j(T)``, the most target j can collect if visited at ``tau >= T``.
+A target visited k-th collects at most ``F_j(T_k)``, for pairs and teams of b alike. The
+derivation is in docs/bounds.md, *Visit-time lower bounds and value ceilings*.
 """
 
 from __future__ import annotations
@@ -61,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 
 from bounds.model import StepModel, t_plus
-from crh_opt.reward import reward
+from crh_opt.model import reward
 
 
 def position_times(model: StepModel) -> np.ndarray:
-    """Lower bounds ``T_k`` on the time of the k-th visit, k = 1..N (module docstring).
+    """Lower bounds ``T_k`` on the time of the k-th visit, k = 1..N (docs/bounds.md).
 
     Parameters
     ----------
@@ -101,7 +52,7 @@ def position_times(model: StepModel) -> np.ndarray:
 
 
 def pair_time_matrix(model: StepModel) -> np.ndarray:
-    """Pair times ``P_jj'`` (module docstring), symmetric, ``inf`` on the diagonal.
+    """Pair times ``P_jj'`` (docs/bounds.md), symmetric, ``inf`` on the diagonal.
 
     Parameters
     ----------
@@ -141,7 +92,7 @@ def pair_thresholds(model: StepModel) -> tuple[np.ndarray, ...]:
     Returns
     -------
     tuple of numpy.ndarray
-        ``(A, B, pmax, pmin)`` (module docstring, *Value ceiling*).
+        ``(A, B, pmax, pmin)`` (docs/bounds.md, *Value ceiling*).
     """
     d = model.vehicle_distances
     a, b = model.pairs[:, 0], model.pairs[:, 1]
@@ -153,7 +104,7 @@ def pair_thresholds(model: StepModel) -> tuple[np.ndarray, ...]:
 
 
 def value_ceiling(model: StepModel, times: np.ndarray) -> np.ndarray:
-    """``F_j(T)`` for every target and every time in ``times`` (module docstring).
+    """``F_j(T)`` for every target and every time in ``times`` (docs/bounds.md).
 
     Parameters
     ----------

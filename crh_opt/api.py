@@ -1,35 +1,46 @@
 """Convenience functions: the Python API's front door (composes core, solvers and policies).
 
-Solvers and baseline policies are found by name in the plugin registries (`crh_opt.plugins`);
-nothing here imports the packages that implement them.
+Solvers, formulations and baseline policies are found by name in their registries
+(`crh_opt.crh.SOLVERS`, `crh_opt.crh.FORMULATIONS`, `crh_opt.sim.POLICIES`); nothing here
+imports the packages that implement them. A scenario's ``controller.formulation`` is checked
+here, when the scenario is run, since formulations live above the mission model.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from typing_extensions import override
 
-from crh_opt.controller import CRHController, Policy
-from crh_opt.formulations import get_formulation
-from crh_opt.objective import TargetTerm, evaluate_positions, evaluate_terms
-from crh_opt.options import build_options, parse_pairs
-from crh_opt.plugins import CRH_POLICY, POLICIES
-from crh_opt.problem import PkProblem, build_problem, target_arrays
-from crh_opt.result import MissionResult
-from crh_opt.scenario import Scenario, load_scenario
-from crh_opt.simulator import run_mission
-from crh_opt.solving import (
+from crh_opt.crh import (
+    CRHController,
+    Formulation,
+    PkProblem,
     Solver,
     SolveResult,
+    build_problem,
     check_supported,
+    get_formulation,
     make_solver,
     solver_description,
+    solver_spec,
 )
-from crh_opt.state import MissionState
+from crh_opt.errors import OptionError, ScenarioError
+from crh_opt.model import MissionState, Scenario, load_scenario
+from crh_opt.objective import TargetTerm, evaluate_positions, evaluate_terms, target_arrays
+from crh_opt.options import build_options, parse_pairs
+from crh_opt.sim import (
+    CRH_POLICY,
+    POLICIES,
+    MissionResult,
+    Policy,
+    RunControl,
+    RunLabel,
+    run_mission,
+)
 
 DEFAULT_SOLVER = "grid"
 
@@ -137,6 +148,36 @@ def initial_state(scenario: Scenario) -> MissionState:
     )
 
 
+def formulation_of(scenario: Scenario, name: str | None = None) -> Formulation:
+    """The formulation a run uses: ``name``, else the scenario's ``controller.formulation``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission.
+    name : str, optional
+        A formulation given by the caller (``NAME`` or ``NAME:key=value,...``).
+
+    Returns
+    -------
+    Formulation
+        The formulation.
+
+    Raises
+    ------
+    OptionError
+        ``name`` is not a registered formulation.
+    ScenarioError
+        The scenario's own ``controller.formulation`` is not (naming the field and file).
+    """
+    if name is not None:
+        return get_formulation(name)
+    try:
+        return get_formulation(scenario.controller.formulation)
+    except OptionError as exc:
+        raise ScenarioError("controller.formulation", str(exc), scenario.source) from None
+
+
 def _rngs(seed: int | None) -> tuple[np.random.Generator, np.random.Generator]:
     solver_rng, sample_rng = np.random.default_rng(seed).spawn(2)
     return solver_rng, sample_rng
@@ -156,8 +197,8 @@ def plan(
     scenario : Scenario or path
         The mission.
     solver : str, optional
-        Registered solver name; defaults to the formulation's (``grid``, or ``rollout`` for
-        the team formulation).
+        Registered solver, ``NAME`` or ``NAME:key=value,...``; defaults to the formulation's
+        (``grid``, or ``rollout`` for the team formulation).
     solver_options : Mapping, optional
         Its options.
     formulation : str, optional
@@ -171,8 +212,8 @@ def plan(
         The problem and the solver's result; both None when there is nothing to plan.
     """
     sc = _as_scenario(scenario)
-    form = get_formulation(formulation or sc.controller.formulation)
-    solver = solver or form.default_solver
+    form = formulation_of(sc, formulation)
+    solver, solver_options = solver_spec(solver or form.default_solver, solver_options)
     check_supported(solver, form)
     problem = build_problem(sc, initial_state(sc), form, sc.controller.commit_range)
     if problem is None:
@@ -226,11 +267,10 @@ def simulate(
     solver_options: Mapping[str, Any] | None = None,
     formulation: str | None = None,
     seed: int | None = 0,
-    sample: bool = False,
-    max_steps: int = 100_000,
     *,
     policy: str = CRH_POLICY,
-    on_step: Callable[[float, int], None] | None = None,
+    sample: bool = False,
+    control: RunControl | None = None,
 ) -> MissionResult:
     """Simulate a mission under the CRH controller or a registered baseline policy.
 
@@ -239,28 +279,27 @@ def simulate(
     scenario : Scenario or path
         The mission.
     solver : str, optional
-        Registered P_k solver of the CRH controller; defaults to the formulation's (``grid``, or
-        ``rollout`` for the team formulation). A solver that does not support the formulation
-        is refused up front; when a supported solver fails on a step, the controller falls
-        back to the grid and the step (and the summary) says so.
+        Registered P_k solver of the CRH controller, ``NAME`` or ``NAME:key=value,...``;
+        defaults to the formulation's (``grid``, or ``rollout`` for the team formulation). A
+        solver that does not support the formulation is refused up front; when a supported
+        solver fails on a step, the controller falls back to the grid and the step (and the
+        summary) says so.
     solver_options : Mapping, optional
-        Solver options (``--solver-opt``).
+        More solver options (``--solver-opt``); they override the spec's own.
     formulation : str, optional
         Formulation; defaults to the scenario's ``controller.formulation``.
     seed : int, optional
         The one seed: seeds the solver (or policy) and the capture draws through independent
         child generators of ``numpy.random.default_rng(seed)``.
-    sample : bool
-        Draw capture successes and report the realised reward.
-    max_steps : int
-        Cap on control steps.
     policy : str
         ``crh`` (the CRH controller, the default) or a registered baseline policy such as
         ``assignment``, optionally with options (``routing:solution_limit=200``); solver and
         formulation then do not apply.
-    on_step : callable, optional
-        Called as ``on_step(t, steps)`` after every step, with the mission time reached and
-        the steps taken so far (progress display; see `crh_opt.simulator.run_mission`).
+    sample : bool
+        Draw capture successes and report the realised reward.
+    control : RunControl, optional
+        The step cap (default 100,000) and a progress hook called as ``on_step(t, steps)``
+        after every step (`crh_opt.sim.RunControl`).
 
     Returns
     -------
@@ -271,23 +310,16 @@ def simulate(
     solver_rng, sample_rng = _rngs(seed)
     if policy != CRH_POLICY:
         baseline = make_policy(sc, policy, solver_rng)
-        return run_mission(sc, baseline, rng=sample_rng, sample=sample, max_steps=max_steps,
-                           solver_info={"name": policy}, formulation="-", seed=seed,
-                           on_step=on_step)
-    form = get_formulation(formulation or sc.controller.formulation)
-    solver = solver or form.default_solver
+        return run_mission(sc, baseline, rng=sample_rng, sample=sample,
+                           label=RunLabel(solver={"name": policy}, formulation="-", seed=seed),
+                           control=control)
+    form = formulation_of(sc, formulation)
+    solver, solver_options = solver_spec(solver or form.default_solver, solver_options)
     check_supported(solver, form)
     primary = make_solver(solver, solver_options, solver_rng)
     fallback = _LazySolver(DEFAULT_SOLVER) if solver != DEFAULT_SOLVER else None
     controller = CRHController(sc, primary, form, fallback=fallback)
-    return run_mission(
-        sc,
-        controller,
-        rng=sample_rng,
-        sample=sample,
-        max_steps=max_steps,
-        solver_info=solver_description(solver, solver_options),
-        formulation=form.name,
-        seed=seed,
-        on_step=on_step,
-    )
+    label = RunLabel(solver=solver_description(solver, solver_options), formulation=form.name,
+                     seed=seed)
+    return run_mission(sc, controller, rng=sample_rng, sample=sample, label=label,
+                       control=control)

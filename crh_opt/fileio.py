@@ -6,11 +6,12 @@ truncated file.
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from crh_opt.errors import OptionError
 
@@ -99,3 +100,58 @@ def atomic_write_text(path: str | Path, text: str) -> None:
         fh.write(data)
 
     atomic_write(path, write)
+
+
+def dumps(doc: Any) -> str:
+    """JSON text of ``doc`` (never NaN or infinity).
+
+    Parameters
+    ----------
+    doc : Any
+        A JSON-serialisable value.
+
+    Returns
+    -------
+    str
+        Indented JSON.
+    """
+    return json.dumps(doc, indent=1, allow_nan=False) + "\n"
+
+
+# The toolkit's file formats, for messages that say what a file given in the wrong place is.
+FORMATS: dict[str, str] = {
+    "crh-scenario/1": "a scenario file",
+    "crh-result/1": "a mission result (crh-opt simulate --json --out)",
+    "crh-sweep-row/1": "a sweep file (crh-opt sweep --out)",
+    "crh-bound/1": "a bound document (crh-opt bound --json)",
+    "crh-table/1": "a table (crh-opt table)",
+    "crh-table-multi/1": "a table (crh-opt table)",
+    "crh-compare/1": "a comparison (crh-opt compare --format json)",
+    "crh-sweep-summary/1": "a sweep summary (crh-opt sweep-report)",
+}
+
+
+def known_format(text: str) -> str | None:
+    """The format of a toolkit file whose text is ``text``, if it is one of `FORMATS`.
+
+    A JSON document's ``format`` field, or the first line's of a JSONL file (a sweep).
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+
+    Returns
+    -------
+    str or None
+        The format (``"crh-result/1"``, ...), or None.
+    """
+    for candidate in (text, text.split("\n", 1)[0]):
+        try:
+            doc = json.loads(candidate)
+        except (json.JSONDecodeError, RecursionError):
+            continue
+        fmt = doc.get("format") if isinstance(doc, dict) else None
+        if isinstance(fmt, str) and fmt in FORMATS:
+            return fmt
+    return None

@@ -42,6 +42,57 @@ def parse_pairs(pairs: Iterable[str], flag: str = "--solver-opt") -> dict[str, s
     return out
 
 
+def split_spec(text: str, what: str) -> tuple[str, dict[str, str]]:
+    """Split a ``NAME`` or ``NAME:key=value,key=value`` method spec.
+
+    Parameters
+    ----------
+    text : str
+        The spec (``grid:resolution=24``, ``routing:grouping=search``).
+    what : str
+        What it names, for messages (``"solver"``, ``"policy"``).
+
+    Returns
+    -------
+    tuple of (str, dict)
+        The name and its raw option values.
+    """
+    name, _, overrides = text.strip().partition(":")
+    if not name:
+        raise OptionError(f"{what} {text!r}: no name before ':'")
+    items = [item for item in overrides.split(",") if item.strip()] if overrides else []
+    return name, parse_pairs(items, f"{what} {name}")
+
+
+def split_specs(text: str) -> list[str]:
+    """Split a list of method specs: ``crh,routing:grouping=search,team_size=3,assignment``.
+
+    Specs are separated by ',' (or ';'); a piece of the form ``key=value`` (with no ':' before
+    the '=') continues the options of the spec before it, since names never hold '='.
+
+    Parameters
+    ----------
+    text : str
+        The list.
+
+    Returns
+    -------
+    list of str
+        The specs, in order (``["crh", "routing:grouping=search,team_size=3", "assignment"]``).
+    """
+    specs: list[str] = []
+    for piece in (p.strip() for part in text.split(";") for p in part.split(",")):
+        if not piece:
+            continue
+        eq = piece.find("=")
+        continues = eq >= 0 and ":" not in piece[:eq]
+        if continues and specs and ":" in specs[-1]:
+            specs[-1] += "," + piece
+        else:
+            specs.append(piece)
+    return specs
+
+
 def convert(raw: Any, kind: Any, where: str) -> Any:
     """Convert a string to ``kind`` (bool, int or float); other values pass through.
 

@@ -9,27 +9,21 @@ adds a solver, formulation, bound method or policy the same way, with no change 
     [project.entry-points."crh_opt.solvers"]
     my-solver = "my_package.solver:SPEC"
 
-Each group's entries are objects of one kind: `crh_opt.solving.SolverSpec` for
-``crh_opt.solvers``, `crh_opt.formulations.Formulation` for ``crh_opt.formulations``,
-`BoundSpec` for ``crh_opt.bounds`` and `PolicySpec` for ``crh_opt.policies``.
+Each group's entries are objects of one kind, defined by the layer that uses them, which also
+holds the group's `Registry`: `crh_opt.crh.SolverSpec` (``SOLVERS``, group ``crh_opt.solvers``)
+and `crh_opt.crh.Formulation` (``FORMULATIONS``, ``crh_opt.formulations``) in the CRH core,
+`crh_opt.sim.PolicySpec` (``POLICIES``, ``crh_opt.policies``) in the simulation layer and
+`crh_opt.workflow.BoundSpec` (``BOUNDS``, ``crh_opt.bounds``) in the study workflow. This
+module holds only the machinery, so it depends on nothing but `crh_opt.errors`.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Generic, Protocol, TypeVar
+from collections.abc import Iterator, Mapping, Sequence
+from typing import Any, Generic, TypeVar
 
 from crh_opt.errors import OptionError
-
-if TYPE_CHECKING:
-    import numpy as np
-
-    from crh_opt.controller import Policy
-    from crh_opt.formulations import Formulation
-    from crh_opt.scenario import Scenario
-    from crh_opt.solving import SolverSpec
 
 T = TypeVar("T")
 
@@ -128,98 +122,3 @@ def unknown(kind: str, name: str, choices: Sequence[str] | Mapping[str, Any]) ->
     """
     names = ", ".join(choices) if choices else "none installed: is crh-opt installed?"
     return f"unknown {kind} {name!r} (choose from {names})"
-
-
-@dataclass(frozen=True)
-class BoundSpec:
-    """A bound method: options dataclass, ``module:function`` of the method, one-line summary.
-
-    The function is ``(scenario_or_model, options, shared) -> result`` where the result has
-    ``bound``, ``status``, ``ok``, ``elapsed_s``, ``min_completion_time``,
-    ``completion_time_of_best``, ``summary()`` and ``to_dict(timing)`` (``bounds.result``).
-
-    Attributes
-    ----------
-    options : type
-        The options dataclass.
-    target : str
-        ``"module:function"``, imported on first use.
-    summary : str
-        One line for listings.
-    assumes : str
-        One line on what the bound assumes (shown in tables).
-    model : str
-        What it bounds: ``"step"`` (the step model of ``bounds.model``; `crh-opt bound --method
-        all` takes the tightest of these) or ``"simulator"`` (every controller's expected
-        reward in the simulator, e.g. ``certified``).
-    """
-
-    options: type
-    target: str
-    summary: str
-    assumes: str = ""
-    model: str = "step"
-
-    def load(self) -> Callable[..., Any]:
-        """Import and return the method's function.
-
-        Returns
-        -------
-        callable
-            ``(scenario_or_model, options, shared) -> result``.
-        """
-        module, _, name = self.target.partition(":")
-        func: Callable[..., Any] = getattr(importlib.import_module(module), name)
-        return func
-
-
-class PolicyFactory(Protocol):
-    """Builds a policy for one mission: ``(scenario, options, rng) -> Policy``."""
-
-    def __call__(self, scenario: Scenario, options: Any, rng: np.random.Generator) -> Policy:
-        """Build the policy."""
-        ...
-
-
-@dataclass(frozen=True)
-class PolicySpec:
-    """A control policy other than the CRH controller (a baseline), by name.
-
-    Attributes
-    ----------
-    options : type
-        Its options dataclass (fields with defaults; ``NAME:key=value`` sets them).
-    factory : PolicyFactory
-        ``(scenario, options, rng) -> Policy``.
-    summary : str
-        One line for listings.
-    """
-
-    options: type
-    factory: PolicyFactory
-    summary: str
-
-
-SOLVERS: Registry[SolverSpec] = Registry(
-    "solver", "crh_opt.solvers", ("grid", "ipopt", "multistart", "scipy-de", "rollout"))
-FORMULATIONS: Registry[Formulation] = Registry(
-    "formulation", "crh_opt.formulations",
-    ("paper", "consistent", "turn-cost", "wait", "lookahead", "lookahead-visits", "recommended",
-     "team"))
-BOUNDS: Registry[BoundSpec] = Registry(
-    "bound method", "crh_opt.bounds", ("exhaustive", "assignment", "lp"))
-POLICIES: Registry[PolicySpec] = Registry("policy", "crh_opt.policies", ("routing", "assignment"))
-
-# The CRH controller is the core's own policy; every other policy is a plugin.
-CRH_POLICY = "crh"
-
-
-def policy_names() -> list[str]:
-    """Every policy name: ``crh`` first, then the registered baselines.
-
-    Returns
-    -------
-    list of str
-        The ``--policy`` choices.
-    """
-    return [CRH_POLICY, *POLICIES]

@@ -1,6 +1,7 @@
 """The explicit-assignment baseline policy ("estimate and plan"), ``--policy assignment``.
 
-At every event (start, capture, target appearing, vehicle failing) the policy poses the step model
+At every event (start, capture, target appearing, vehicle failing; `policies.replan`) the policy
+poses the step model
 of `bounds.model` from the current state (alive vehicles where they are, the targets present
 now), takes its best visiting sequence (the exhaustive search for up to ``exhaustive_limit``
 targets, else the feasible-sequence heuristic of `bounds.feasible`), and flies it straight: the
@@ -41,98 +42,116 @@ load. ``time_limit`` adds an opt-in wall-clock limit; a plan it cuts short has t
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from typing_extensions import override
 
 from bounds.options import optional_seconds, positive_count
-from crh_opt.bounding import compute_bound
-from crh_opt.controller import Decision, Policy
 from crh_opt.errors import OptionError
-from crh_opt.plugins import PolicySpec
-from crh_opt.scenario import Scenario
-from crh_opt.solving import SolveResult
-from crh_opt.state import MissionState
-from policies.tracking import aim_point, event_key, moving_now, plan_positions
+from crh_opt.model import Scenario
+from crh_opt.model.state import MissionState
+from crh_opt.sim import PolicySpec
+from crh_opt.workflow.bounding import compute_bound
+from policies.replan import EventPolicy, Instant, PlanReport, Steering
+from policies.tracking import aim_point, hold_radius, plan_positions
 
 if TYPE_CHECKING:
     from bounds.model import Visit
 
-# Work limits of one plan. Nodes: at M = 10 a node of the exhaustive search costs about 30 us
-# (its assignment bound), so 200,000 is the 5 s the time limit used to allow, and the 8-target
-# plans of the team-scale missions need about 25,000. Moves: see `bounds.options.FEASIBLE_MOVES`.
+# Work limits of one plan. Nodes: a node of the exhaustive search costs about 30 us at M = 10
+# (its assignment bound), so 200,000 nodes take about 5 s there, and the 8-target plans of the
+# team-scale missions need about 25,000. Moves: see `bounds.options.FEASIBLE_MOVES`.
 MAX_NODES = 200_000
 MAX_MOVES = 10_000
 
+# A plan: each vehicle's goal target, and the team of each visit (target, members).
+Goals = dict[int, int]
+TeamVisit = tuple[int, tuple[int, ...]]
 
-class AssignmentPolicy(Policy):
+
+@dataclass(frozen=True)
+class AssignmentOptions:
+    """Options of the ``assignment`` policy (see `AssignmentPolicy`).
+
+    Attributes
+    ----------
+    exhaustive_limit : int
+        Largest number of present targets solved exactly; above it the heuristic is used.
+    max_nodes : int
+        Nodes of one plan's exhaustive search (work limit; a plan that needs more falls back to
+        the heuristic).
+    max_moves : int
+        Relocation moves of one plan's heuristic (work limit).
+    time_limit : float or None
+        Opt-in wall-clock limit of one plan's searches (each of the exhaustive search and the
+        heuristic), seconds; None, the default, keeps missions reproducible.
+    loiter_step : float
+        Time between heading updates while a vehicle loiters for its partner.
+    """
+
+    exhaustive_limit: int = 8
+    max_nodes: int = MAX_NODES
+    max_moves: int = MAX_MOVES
+    time_limit: float | None = None
+    loiter_step: float = 0.5
+
+    def __post_init__(self) -> None:
+        owner = "policy assignment"
+        positive_count(self.exhaustive_limit, "exhaustive_limit", owner, low=0)
+        positive_count(self.max_nodes, "max_nodes", owner)
+        positive_count(self.max_moves, "max_moves", owner)
+        object.__setattr__(self, "time_limit",
+                           optional_seconds(self.time_limit, "time_limit", owner))
+        if not (isinstance(self.loiter_step, (int, float)) and self.loiter_step > 0):
+            raise OptionError(f"{owner}: loiter_step must be > 0, got {self.loiter_step!r}")
+
+
+class AssignmentPolicy(EventPolicy):
     """Fly the step model's best visiting sequence, re-planned at every event.
 
     Parameters
     ----------
     scenario : Scenario
         The mission.
-    exhaustive_limit : int
-        Largest number of present targets solved exactly; above it the heuristic is used.
-    time_limit : float or None
-        Opt-in wall-clock limit of one plan, seconds (each of the exhaustive search and the
-        heuristic); None, the default, keeps missions reproducible.
-    loiter_step : float
-        Time between heading updates while a vehicle loiters for its partner.
-    max_nodes : int
-        Nodes the exhaustive search of one plan may generate; a plan that needs more falls back
-        to the heuristic.
-    max_moves : int
-        Relocation moves of the heuristic of one plan.
+    options : AssignmentOptions, optional
+        The policy's settings (defaults: `AssignmentOptions()`).
     """
 
     name = "assignment"
 
-    def __init__(self, scenario: Scenario, exhaustive_limit: int = 8,
-                 time_limit: float | None = None, loiter_step: float = 0.5,
-                 max_nodes: int = MAX_NODES, max_moves: int = MAX_MOVES) -> None:
-        self.scenario = scenario
-        self.exhaustive_limit = exhaustive_limit
-        self.time_limit = time_limit
-        self.loiter_step = loiter_step
-        self.max_nodes = max_nodes
-        self.max_moves = max_moves
-        self._plan_key: tuple[bytes, ...] | None = None
-        self._goals: dict[int, int] = {}
-        self._first: tuple[int, tuple[int, ...]] | None = None
-        self._team_visits: list[tuple[int, tuple[int, ...]]] = []
+    def __init__(self, scenario: Scenario, options: AssignmentOptions | None = None) -> None:
+        self.options = options if options is not None else AssignmentOptions()
+        super().__init__(scenario, self.options.loiter_step)
+        self._goals: Goals = {}
+        self._first: TeamVisit | None = None
+        self._team_visits: list[TeamVisit] = []
 
     @override
-    def decide(self, state: MissionState) -> Decision:
-        """Plan the visiting sequence at ``state`` and head for its first visits.
+    def replan(self, now: Instant) -> PlanReport:
+        """Plan the visiting sequence from scratch; one vehicle left flies to the nearest."""
+        state, alive, active = now.state, now.alive, now.active
+        self._first, self._team_visits = None, []
+        y = plan_positions(self.scenario, state, active, alive)
+        if alive.size == 1:
+            i = int(alive[0])
+            d = np.hypot(*(y[active] - state.positions[i]).T)
+            self._goals = {i: int(active[int(np.argmin(d))])}
+            return PlanReport()
+        self._goals, visits, report = self._plan(state, alive, active, y[active])
+        self._first = visits[0] if visits else None
+        self._team_visits = [v for v in visits if len(v[1]) > 2]
+        return report
 
-        Headings are held until the next event (the decision's ``duration`` is infinite).
+    @override
+    def steer(self, now: Instant, headings: np.ndarray) -> Steering:
+        """Head for the goals; vehicles that must wait for their partners loiter.
+
+        Headings are held until the next event unless someone approaches its hold circle or
+        loiters on it.
         """
-        started = time.perf_counter()
-        headings = np.array(state.headings, dtype=float)
-        alive = np.flatnonzero(state.alive)
-        active = np.flatnonzero(state.active)
-        if alive.size == 0 or active.size == 0:
-            return Decision(headings=headings, duration=math.inf, status="idle")
-        sc = self.scenario
-        key = event_key(sc, state)
-        value, evaluations, status = math.nan, 0, "ok"
-        if key != self._plan_key:  # an event changed the mission: plan again from scratch
-            self._plan_key, self._first, self._team_visits = key, None, []
-            y = plan_positions(sc, state, active, alive)
-            if alive.size == 1:
-                i = int(alive[0])
-                d = np.hypot(*(y[active] - state.positions[i]).T)
-                self._goals = {i: int(active[int(np.argmin(d))])}
-            else:
-                self._goals, visits, value, evaluations, status = self._plan(
-                    state, alive, active, y[active])
-                self._first = visits[0] if visits else None
-                self._team_visits = [v for v in visits if len(v[1]) > 2]
-        goals = self._goals
+        state, goals = now.state, self._goals
         aims = self._aims(state, goals)
         for i, j in goals.items():
             delta = aims[j] - state.positions[i]
@@ -146,15 +165,13 @@ class AssignmentPolicy(Policy):
                 duration = min(duration, self.loiter_step)
             else:
                 duration = min(duration, until_hold)
-        if moving_now(sc, state, sorted(set(goals.values()))):
-            duration = min(duration, self.loiter_step)  # re-aim at a target that moves on
-        result = SolveResult(
-            headings=headings[alive], objective=value, evaluations=evaluations,
-            elapsed_s=time.perf_counter() - started, status=status, solver=self.name,
-            info={"goals": {self.scenario.vehicle_ids[i]: self.scenario.target_ids[j]
-                            for i, j in goals.items()}},
-        )
-        return Decision(headings=headings, duration=duration, result=result, status=status)
+        return Steering(duration=duration, targets=sorted(set(goals.values())))
+
+    @override
+    def describe(self, replanned: bool) -> dict[str, Any]:
+        """Every vehicle's goal target, by id."""
+        return {"goals": {self.scenario.vehicle_ids[i]: self.scenario.target_ids[j]
+                          for i, j in self._goals.items()}}
 
     def _aims(self, state: MissionState, goals: dict[int, int]) -> dict[int, np.ndarray]:
         """Where the vehicles going to each goal target head (`policies.tracking.aim_point`)."""
@@ -189,7 +206,7 @@ class AssignmentPolicy(Policy):
         y = aims.get(j, sc.target_positions[j])
         d = np.hypot(*(state.positions[[a, b]] - y).T)
         d_star = float(sc.capture_table.d_star[j, a, b])
-        hold = max(2.0 * sc.targets[j].size, 0.5 * d_star)
+        hold = hold_radius(sc.targets[j].size, d_star)
         a_first = d[0] / sc.speeds[a] <= d[1] / sc.speeds[b]
         near = a if a_first else b
         d_near, d_far = (d[0], d[1]) if a_first else (d[1], d[0])
@@ -216,24 +233,25 @@ class AssignmentPolicy(Policy):
         d_star = float(sc.capture_table.d_star[j, idx[k_near], idx[k_far]])
         if d[k_far] < d_star:
             return []
-        hold = max(2.0 * sc.targets[j].size, 0.5 * d_star)
+        hold = hold_radius(sc.targets[j].size, d_star)
         return [(idx[k], j, max(d[k] - hold, 0.0) / float(sc.speeds[idx[k]]))
                 for k in here if k != k_far]
 
     def _plan(self, state: MissionState, alive: np.ndarray, active: np.ndarray,
-              y: np.ndarray) -> tuple[dict[int, int], list[tuple[int, tuple[int, ...]]],
-                                      float, int, str]:
+              y: np.ndarray) -> tuple[Goals, list[TeamVisit], PlanReport]:
+        """The step model's best sequence at ``state``: goals, team visits and the figures."""
         from bounds.feasible import feasible_sequence
         from bounds.model import step_model
 
+        opts = self.options
         model = step_model(self.scenario, time=state.time, positions=state.positions,
                            targets=active, vehicles=alive,
                            target_positions=y if self.scenario.moving else None)
         timed = False
-        if active.size <= self.exhaustive_limit:
+        if active.size <= opts.exhaustive_limit:
             res = compute_bound(model, "exhaustive", {
-                "max_nodes": self.max_nodes, "time_limit": self.time_limit, "min_time": False,
-                "feasible_moves": self.max_moves, "feasible_time": self.time_limit})
+                "max_nodes": opts.max_nodes, "time_limit": opts.time_limit, "min_time": False,
+                "feasible_moves": opts.max_moves, "feasible_time": opts.time_limit})
             visits = [(v.target, v.lead, _helpers(v)) for v in res.sequence]
             value, evaluations, status = res.bound or math.nan, res.evaluations, "ok"
             timed = res.status.startswith("time_limit") or bool(
@@ -243,21 +261,21 @@ class AssignmentPolicy(Policy):
         else:
             visits, value, evaluations, status = [], math.nan, 0, "heuristic"
         if not visits:
-            feas = feasible_sequence(model, self.time_limit, self.max_moves)
+            feas = feasible_sequence(model, opts.time_limit, opts.max_moves)
             visits = [(v.target, v.lead, _helpers(v)) for v in feas.visits]
             value = feas.value
             evaluations += feas.moves
             timed = timed or feas.limit == "time_limit"
         if timed:
             status = (f"time_limit: not reproducible (the plan's search stopped at "
-                      f"{self.time_limit:g} s); {status}")
-        goals: dict[int, int] = {}
-        teams: list[tuple[int, tuple[int, ...]]] = []
+                      f"{opts.time_limit:g} s); {status}")
+        goals: Goals = {}
+        teams: list[TeamVisit] = []
         for j, a, hs in visits:  # model indices -> scenario indices
             for v in (a, *hs):
                 goals.setdefault(int(alive[v]), int(active[j]))
             teams.append((int(active[j]), tuple(int(alive[v]) for v in (a, *hs))))
-        return goals, teams, value, evaluations, status
+        return goals, teams, PlanReport(objective=value, evaluations=evaluations, status=status)
 
 
 def _helpers(visit: Visit) -> tuple[int, ...]:
@@ -267,44 +285,8 @@ def _helpers(visit: Visit) -> tuple[int, ...]:
     return (visit.helper,) if visit.helper >= 0 else ()
 
 
-@dataclass(frozen=True)
-class AssignmentOptions:
-    """Options of the ``assignment`` policy (see `AssignmentPolicy`).
-
-    Attributes
-    ----------
-    exhaustive_limit : int
-        Largest number of present targets solved exactly.
-    max_nodes : int
-        Nodes of one plan's exhaustive search (work limit; beyond it the heuristic plans).
-    max_moves : int
-        Relocation moves of one plan's heuristic (work limit).
-    time_limit : float or None
-        Opt-in wall-clock limit of one plan's searches, seconds (None: off, reproducible).
-    loiter_step : float
-        Time between heading updates while loitering.
-    """
-
-    exhaustive_limit: int = 8
-    max_nodes: int = MAX_NODES
-    max_moves: int = MAX_MOVES
-    time_limit: float | None = None
-    loiter_step: float = 0.5
-
-    def __post_init__(self) -> None:
-        owner = "policy assignment"
-        positive_count(self.exhaustive_limit, "exhaustive_limit", owner, low=0)
-        positive_count(self.max_nodes, "max_nodes", owner)
-        positive_count(self.max_moves, "max_moves", owner)
-        object.__setattr__(self, "time_limit",
-                           optional_seconds(self.time_limit, "time_limit", owner))
-        if not (isinstance(self.loiter_step, (int, float)) and self.loiter_step > 0):
-            raise OptionError(f"{owner}: loiter_step must be > 0, got {self.loiter_step!r}")
-
-
 SPEC = PolicySpec(
     AssignmentOptions,
-    lambda scenario, o, rng: AssignmentPolicy(scenario, o.exhaustive_limit, o.time_limit,
-                                              o.loiter_step, o.max_nodes, o.max_moves),
+    lambda scenario, o, rng: AssignmentPolicy(scenario, o),
     "explicit assignment: fly the step model's best sequence, re-planned at events",
 )

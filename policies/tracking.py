@@ -1,17 +1,21 @@
-"""What the estimate-and-plan baselines share about the mission model's newer features.
+"""What the estimate-and-plan baselines share about the mission model.
 
 - *Where to plan on targets* (`plan_positions`): the scenario's fixed points, or for moving
   targets what the controller knows of them (``controller.target_motion``): where they are now
-  (``"observed"``, `crh_opt.state.MissionState.target_positions`) or where the nearest vehicle
-  can meet them (``"known"``, `crh_opt.problem.target_positions`).
+  (``"observed"``, `crh_opt.model.state.MissionState.target_positions`) or where the nearest
+  vehicle can meet them (``"known"``, `crh_opt.objective.target_positions`).
 - *Where to head* (`aim_point`): the same for the vehicles flying to one target; a plan flown
   straight at a moving target is re-aimed every ``loiter_step`` (`moving_now`), since a target
   that moves on is not where the heading pointed.
+- *Where to wait* (`hold_radius`): a vehicle that would reach a target before its partner is
+  close enough loiters on a hold circle of radius ``max(2 s_j, d*/2)`` around it, clear of the
+  capture disk (entering it captures at once), until going in lands the capture with the
+  partner close.
 - *When to re-plan* (`event_key`): the policies re-plan when the key changes. It is the
   (alive, active) masks, which change at captures, appearances, disappearances, failures and
   joins, and, when targets move, each target's next change of course, which changes exactly at
   a ``course_change`` event. Scenarios without moving targets keep the two-mask key.
-- *Who captures* (`helpers_of`, from `crh_opt.capture`): the simulator's own Z_j^b, the
+- *Who captures* (`helpers_of`, from `crh_opt.model.capture`): the simulator's own Z_j^b, the
   b_j - 1 others nearest by travel time (stable order), p from the farthest of them.
 """
 
@@ -21,10 +25,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from crh_opt.capture import helpers_of as helpers_of  # the simulator's Z_j^b
-from crh_opt.problem import target_positions
-from crh_opt.scenario import Scenario
-from crh_opt.state import MissionState
+from crh_opt.model import Scenario
+from crh_opt.model.capture import helpers_of as helpers_of  # the simulator's Z_j^b
+from crh_opt.model.state import MissionState
+from crh_opt.objective import target_positions
+
+# The hold circle's radius: this many target sizes, or this fraction of d*, the larger.
+HOLD_SIZES = 2.0
+HOLD_D_STAR = 0.5
 
 
 def event_key(scenario: Scenario, state: MissionState) -> tuple[bytes, ...]:
@@ -105,6 +113,24 @@ def aim_point(scenario: Scenario, state: MissionState, target: int,
     vi = np.asarray(list(vehicles), dtype=int)
     return target_positions(scenario, state, np.array([target]), state.positions[vi],
                             scenario.speeds[vi])[0]
+
+
+def hold_radius(size: float, d_star: float) -> float:
+    """Radius of the hold circle around a target (module docstring).
+
+    Parameters
+    ----------
+    size : float
+        The target's size s_j (its capture disk's radius).
+    d_star : float
+        d* of the pair (or team) that will capture it.
+
+    Returns
+    -------
+    float
+        ``max(2 s_j, d*/2)``.
+    """
+    return max(HOLD_SIZES * size, HOLD_D_STAR * d_star)
 
 
 def moving_now(scenario: Scenario, state: MissionState, targets: Sequence[int]) -> bool:

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from typing_extensions import override
 
-from crh_opt.problem import PkProblem
-from crh_opt.solving import Solver, SolveResult, make_result
+from crh_opt.crh.problem import PkProblem
+from crh_opt.crh.solving import Solver, SolveResult, make_result
 from solvers.options import require
 
 

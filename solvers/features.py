@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from crh_opt.problem import PkProblem
+from crh_opt.crh.problem import PkProblem
 
 KNOWN_TARGET_FIELDS = frozenset({
     "positions", "r_max", "deadline", "alpha", "beta", "size", "capture_offset", "d_star",

@@ -35,10 +35,11 @@ from dataclasses import dataclass
 import numpy as np
 from typing_extensions import override
 
-from crh_opt.problem import PkProblem
-from crh_opt.solving import Solver, SolveResult, make_result
+from crh_opt.crh.problem import PkProblem
+from crh_opt.crh.solving import Solver, SolveResult, make_result
 from solvers import pointwise
 from solvers.factored import FactoredTerms, factor_terms, product_best, warm_up
+from solvers.kernels.pointwise import RELATIVE_GAIN
 from solvers.options import require
 
 CHUNK = 1 << 15
@@ -219,7 +220,7 @@ class GridSolver(Solver):
                 counts = one.copy()
                 counts[i] = counts[k] = res
                 v, idx = scorer.best(choice, counts)
-                if v > value + 1e-12 * max(1.0, abs(value)):
+                if v > value + RELATIVE_GAIN * max(1.0, abs(value)):
                     current, value, improved = idx.copy(), v, True
             if not improved:
                 break

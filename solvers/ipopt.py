@@ -11,8 +11,8 @@ default (``screen``), the best by true J of those two and of a coarse grid of ``
 headings per vehicle (the grid solver's compiled kernel: 256 cells for M = 2, well under a
 millisecond), since IPOPT is a local method and P_k has many basins. The default is one stage at
 ``final_temperature`` = 0.03 d* followed by a short pattern search on the true J (``polish``):
-measured on the benchmark instances, that was as accurate as a two-stage continuation from
-0.3 d* at half the time (reports/solvers.md).
+on the benchmark instances it is as accurate as a two-stage continuation from 0.3 d* at half
+the time (reports/solvers.md).
 
 The smoothed J models (7)-(9), the capture offset and the turn cost; a problem whose formulation
 uses more (``wait``, ``lookahead``) gets a failed status naming what is missing, so the
@@ -37,9 +37,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from typing_extensions import override
 
-from crh_opt.formulations import Formulation
-from crh_opt.problem import PkProblem, wrap_angle
-from crh_opt.solving import Solver, SolveResult, make_result
+from crh_opt.crh.formulations import Formulation
+from crh_opt.crh.problem import PkProblem, wrap_angle
+from crh_opt.crh.solving import Solver, SolveResult, make_result
 from solvers import pointwise
 from solvers.features import unsupported
 from solvers.options import require
@@ -67,8 +67,8 @@ def ipopt_supports(formulation: Formulation) -> bool:
     bool
         False for waiting, lookahead, visits on the way and team formulations.
     """
-    return not (formulation.team or formulation.lookahead or formulation.in_horizon
-                or formulation.strategy == "wait")
+    return (formulation.team is None and formulation.lookahead is None
+            and not formulation.scoring.in_horizon and formulation.scoring.strategy != "wait")
 
 
 POLISH_STEP = 0.02  # radians: a few times the smoothing's displacement of the optimum

@@ -35,9 +35,9 @@ from typing import Any
 import numpy as np
 from typing_extensions import override
 
+from crh_opt.crh.problem import TWO_PI, PkProblem, wrap_angle
+from crh_opt.crh.solving import Solver, SolveResult, make_result
 from crh_opt.errors import OptionError
-from crh_opt.problem import TWO_PI, PkProblem, wrap_angle
-from crh_opt.solving import Solver, SolveResult, make_result
 from solvers import pointwise
 from solvers.ipopt import IpoptOptions, IpoptSolver
 from solvers.options import require

@@ -1,91 +1,42 @@
 """J at arbitrary heading vectors, compiled, and the batched pattern search on it.
 
-`evaluate` is a scalar numba transcription of `crh_opt.objective` (+ the turn cost of
+`evaluate` is a scalar numba transcription of `crh_opt.objective.expected` (+ the turn cost of
 `PkProblem.objective_batch`), for local methods that score a few points at a time, where numpy's
 per-call overhead dominates. It follows the same expressions in the same order (projection,
-distances, stable lead/helper order, (2) and (5) through `crh_opt.kernels`, the ``wait`` strategy
-and the ``lookahead`` continuation), and the tests hold it equal to `PkProblem.objective_batch`
-for every registered formulation. A problem with a feature outside `SUPPORTED` (see
-`solvers.features`) is scored by `PkProblem.objective_batch` instead.
+distances, stable lead/helper order, (2) and (5) through `crh_opt.model.scalars`, the ``wait``
+strategy and the ``lookahead`` continuation), and the tests hold it equal to
+`PkProblem.objective_batch` for every registered formulation. A problem with a feature outside
+`SUPPORTED` (see `solvers.features`) is scored by `PkProblem.objective_batch` instead.
 
 `pattern_search` is the one pattern search of the solvers (multistart's local method, the
 IPOPT polish, the grid's refinement): from many starts at once, move to the best point of the
 stencil {-s, 0, +s}^M (first best in code order) while it strictly improves, else halve s, until
 ``halvings`` halvings. Its bookkeeping is compiled; the stencil points are scored in one batch
 per round by the compiled J, or by `PkProblem.objective_batch`, so both give the same search.
+The compiled loops are in `solvers.kernels.pointwise`.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
-from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
-from crh_opt.kernels import capture_probability_scalar, reward_scalar
-from crh_opt.problem import PkProblem
+from crh_opt.crh.problem import PkProblem
+from crh_opt.notice import waiting
 from solvers.features import unsupported
+from solvers.kernels.pointwise import (
+    PointArrays,
+    SearchState,
+    accept,
+    evaluate_many,
+    stencil_points,
+)
+
+__all__ = ["SUPPORTED", "PointArrays", "evaluate", "pattern_search", "problem_arrays",
+           "supported", "warm_up"]
 
 SUPPORTED = frozenset({"turn_weight", "capture_offset", "wait", "lookahead"})
-
-
-class PointArrays(NamedTuple):
-    """A problem's data as the compiled J takes it: one typed tuple (numba: heterogeneous).
-
-    Attributes
-    ----------
-    positions, reach, speeds : numpy.ndarray
-        Vehicle positions (M, 2), reach V_i H_k and speeds (M,).
-    t_end : float
-        t_k + H_k.
-    targets : numpy.ndarray
-        Target points, (N, 2).
-    r_max, deadline, alpha, beta, offset : numpy.ndarray
-        Reward parameters of (2) and capture offsets, (N,) each.
-    d_star, p_max, p_min, decay : numpy.ndarray
-        Capture parameters, (N, M, M).
-    single_p_min : numpy.ndarray
-        Probability of a capture without a helper, (N,).
-    turn_weight : float
-        Weight of the turn cost.
-    headings : numpy.ndarray
-        Current headings (the turn cost's reference), (M,).
-    wait : bool
-        The ``wait`` strategy.
-    lookahead : bool
-        Add the continuation value.
-    times : numpy.ndarray
-        Continuation time grid, (K,) (unused without lookahead).
-    values : numpy.ndarray
-        Continuation values, (N, K).
-    discount : float
-        Continuation discount.
-    """
-
-    positions: np.ndarray
-    reach: np.ndarray
-    speeds: np.ndarray
-    t_end: float
-    targets: np.ndarray
-    r_max: np.ndarray
-    deadline: np.ndarray
-    alpha: np.ndarray
-    beta: np.ndarray
-    offset: np.ndarray
-    d_star: np.ndarray
-    p_max: np.ndarray
-    p_min: np.ndarray
-    decay: np.ndarray
-    single_p_min: np.ndarray
-    turn_weight: float
-    headings: np.ndarray
-    wait: bool
-    lookahead: bool
-    times: np.ndarray
-    values: np.ndarray
-    discount: float
 
 
 def problem_arrays(problem: PkProblem) -> PointArrays:
@@ -156,7 +107,7 @@ def evaluate(problem: PkProblem, headings: np.ndarray) -> np.ndarray:
     if not supported(problem):
         return problem.objective_batch(u)
     out = np.empty(u.shape[0])
-    _evaluate_many(u, out, problem_arrays(problem))
+    evaluate_many(u, out, problem_arrays(problem))
     return out
 
 
@@ -197,7 +148,7 @@ def pattern_search(
 
         def score(x: np.ndarray) -> np.ndarray:
             out = np.empty(x.shape[0])
-            _evaluate_many(x, out, arrays)
+            evaluate_many(x, out, arrays)
             return out
     else:
         score = problem.objective_batch
@@ -213,162 +164,24 @@ def pattern_search(
         raise ValueError(f"stencil must be 'full' or 'compass', got {stencil!r}")
     values = np.asarray(score(u), dtype=np.float64)
     count = s
-    steps = np.full(s, float(step))
-    done = np.zeros(s, dtype=np.int64)
-    moves = np.zeros(s, dtype=np.int64)
+    state = SearchState(headings=u, values=values, steps=np.full(s, float(step)),
+                        halvings=np.zeros(s, dtype=np.int64), moves=np.zeros(s, dtype=np.int64))
     live = np.arange(s if halvings > 0 else 0, dtype=np.int64)
     while live.size:
-        trial = _stencil(u, steps, live, offsets)
+        trial = stencil_points(state, live, offsets)
         scores = np.ascontiguousarray(score(trial), dtype=np.float64)
         count += scores.size
-        live = _accept(u, values, steps, done, moves, live, trial, scores, int(halvings))
+        live = accept(state, live, trial, scores, int(halvings))
     return u, values, int(count)
-
-
-@nb.njit(cache=True)
-def _stencil(u, steps, live, offsets):  # pragma: no cover - compiled
-    """The stencil points of every live start, start after start, each in code order."""
-    k, m = offsets.shape
-    out = np.empty((live.shape[0] * k, m))
-    for a in range(live.shape[0]):
-        q = live[a]
-        for c in range(k):
-            for i in range(m):
-                out[a * k + c, i] = u[q, i] + steps[q] * offsets[c, i]
-    return out
-
-
-@nb.njit(cache=True)
-def _accept(u, values, steps, done, moves, live, trial, scores,
-            halvings):  # pragma: no cover - compiled
-    """Move each live start to the stencil point that beats its running best, or halve its step.
-
-    Returns the starts still live.
-    """
-    k = trial.shape[0] // max(live.shape[0], 1)
-    kept = 0
-    for a in range(live.shape[0]):
-        q = live[a]
-        best = values[q]
-        pick = -1
-        for c in range(k):
-            v = scores[a * k + c]
-            if v > best + 1e-12 * max(1.0, abs(best)):
-                best = v
-                pick = c
-        if pick >= 0:
-            u[q] = trial[a * k + pick]
-            values[q] = best
-            moves[q] += 1
-        else:
-            steps[q] *= 0.5
-            done[q] += 1
-        # Moves strictly improve J; the cap only guards against endless creeping.
-        if done[q] < halvings and moves[q] < 50 * halvings:
-            live[kept] = q
-            kept += 1
-    return live[:kept]
-
-
-@nb.njit(cache=True)
-def _j(u, arrays):  # pragma: no cover - compiled
-    pos = arrays.positions
-    reach = arrays.reach
-    speeds = arrays.speeds
-    t_end = arrays.t_end
-    y = arrays.targets
-    r_max = arrays.r_max
-    deadline = arrays.deadline
-    alpha = arrays.alpha
-    beta = arrays.beta
-    offset = arrays.offset
-    d_star = arrays.d_star
-    p_max = arrays.p_max
-    p_min = arrays.p_min
-    decay = arrays.decay
-    single = arrays.single_p_min
-    weight = arrays.turn_weight
-    h0 = arrays.headings
-    wait = arrays.wait
-    look = arrays.lookahead
-    times = arrays.times
-    values = arrays.values
-    discount = arrays.discount
-    m = pos.shape[0]
-    n = y.shape[0]
-    wx = np.empty(m)
-    wy = np.empty(m)
-    for i in range(m):
-        wx[i] = pos[i, 0] + math.cos(u[i]) * reach[i]
-        wy[i] = pos[i, 1] + math.sin(u[i]) * reach[i]
-    dist = np.empty(m)
-    total = 0.0
-    for j in range(n):
-        t1 = np.inf
-        t2 = np.inf
-        a = 0
-        b = -1
-        for i in range(m):
-            dx = wx[i] - y[j, 0]
-            dy = wy[i] - y[j, 1]
-            dist[i] = math.sqrt(dx * dx + dy * dy)
-            t = dist[i] / speeds[i]
-            if t < t1:
-                t2 = t1
-                b = a if i > 0 else -1
-                t1 = t
-                a = i
-            elif t < t2:
-                t2 = t
-                b = i
-        lt = max(dist[a] - offset[j], 0.0) / speeds[a]
-        tau = t_end + lt
-        r = reward_scalar(tau, r_max[j], deadline[j], alpha[j], beta[j])
-        hd = 0.0
-        if m >= 2:
-            hd = max(dist[b] - speeds[b] * lt, 0.0)
-            p = capture_probability_scalar(hd, d_star[j, a, b], p_max[j, a, b], p_min[j, a, b],
-                                           decay[j, a, b])
-            if wait:
-                # The lead may wait at the target until the helper is within d*.
-                wt = max(max(dist[b] - d_star[j, a, b], 0.0) / speeds[b], lt)
-                tau_w = t_end + wt
-                r_w = reward_scalar(tau_w, r_max[j], deadline[j], alpha[j], beta[j])
-                if r_w * p_max[j, a, b] > r * p:
-                    tau = tau_w
-                    hd = min(d_star[j, a, b], hd)
-                    p = p_max[j, a, b]
-                    r = r_w
-        else:
-            p = single[j]
-        if look:
-            # Lookahead: best first target plus the continuation value once together.
-            together = tau + hd / speeds[b if m >= 2 else a]
-            q = min(max(together, times[0]), times[-1])
-            k = np.searchsorted(times, q, side="right") - 1
-            k = min(max(k, 0), times.shape[0] - 2)
-            w = (q - times[k]) / (times[k + 1] - times[k])
-            value = r * p + discount * (values[j, k] * (1.0 - w) + values[j, k + 1] * w)
-            if value > total:
-                total = value
-        else:
-            total += r * p
-    if weight != 0.0:
-        cost = 0.0
-        for i in range(m):
-            cost += 1.0 - math.cos(u[i] - h0[i])
-        total -= weight * cost
-    return total
-
-
-@nb.njit(cache=True)
-def _evaluate_many(u, out, arrays):  # pragma: no cover - compiled
-    for k in range(u.shape[0]):
-        out[k] = _j(u[k], arrays)
 
 
 def warm_up() -> None:
     """Load (or compile) the evaluator and the pattern search now (see `factored.warm_up`)."""
+    with waiting("preparing the pointwise kernels (numba compiles them on the first run only)"):
+        _warm_up()
+
+
+def _warm_up() -> None:
     m, n = 2, 1
     arrays = PointArrays(
         np.zeros((m, 2)), np.ones(m), np.ones(m), 1.0, np.ones((n, 2)), np.ones(n), np.ones(n),
@@ -377,8 +190,9 @@ def warm_up() -> None:
         np.array([0.0, 1.0]), np.zeros((n, 2)), 0.0)
     u = np.zeros((1, m))
     values = np.empty(1)
-    _evaluate_many(u, values, arrays)
+    evaluate_many(u, values, arrays)
+    state = SearchState(u, values, np.full(1, 0.1), np.zeros(1, dtype=np.int64),
+                        np.zeros(1, dtype=np.int64))
     live = np.zeros(1, dtype=np.int64)
-    trial = _stencil(u, np.full(1, 0.1), live, np.ones((1, m)))
-    _accept(u, values, np.full(1, 0.1), np.zeros(1, dtype=np.int64),
-            np.zeros(1, dtype=np.int64), live, trial, np.zeros(1), 1)
+    trial = stencil_points(state, live, np.ones((1, m)))
+    accept(state, live, trial, np.zeros(1), 1)

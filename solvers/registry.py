@@ -6,7 +6,7 @@ core finds them there, never by importing this package).
 
 from __future__ import annotations
 
-from crh_opt.solving import SolverSpec
+from crh_opt.crh.solving import SolverSpec
 from solvers.de import DEOptions, DESolver
 from solvers.grid import GridOptions, GridSolver
 from solvers.ipopt import IpoptOptions, IpoptSolver, ipopt_supports
@@ -29,4 +29,4 @@ SCIPY_DE = SolverSpec(DEOptions, lambda o, rng: DESolver(o, rng),
                       supports=lambda form: True)
 ROLLOUT = SolverSpec(RolloutOptions, lambda o, rng: RolloutSolver(o),
                      "rollout over target-pointing headings, one vehicle at a time "
-                     "(the team formulation's solver)", supports=lambda form: form.team)
+                     "(the team formulation's solver)", supports=lambda form: form.team is not None)

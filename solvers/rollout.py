@@ -16,7 +16,7 @@ and the best is kept if it beats the current vector strictly; ``passes`` sweeps 
 when a sweep changes nothing. Since the base headings are scored first and a change is kept
 only when it scores more, the result never scores below the base policy, and with a team
 formulation the base headings score the plan's own value whenever nobody reaches a disk in the
-step (sequential consistency, `crh_opt.teamplan`): the rollout is never worse than its base
+step (sequential consistency, `crh_opt.team.plan`): the rollout is never worse than its base
 plan on the objective. Cost: at most ``passes * M * (candidates + 4)`` evaluations, each a
 linear-time rollout; no randomness.
 """
@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from typing_extensions import override
 
-from crh_opt.problem import PkProblem
-from crh_opt.solving import Solver, SolveResult, make_result
+from crh_opt.crh.problem import PkProblem
+from crh_opt.crh.solving import Solver, SolveResult, make_result
 from solvers.options import require
 
 
@@ -48,8 +48,9 @@ class RolloutOptions:
         Include the two tangent headings (hold near a target for the partner).
     """
 
-    # 8 and 4 (was 4 and 2): 0.6 % more mission reward at m10n50 for no measurable time, since
-    # a sweep that changes nothing ends the search (reports/scale.md, default-solver table).
+    # 8 candidates and 4 passes collect 0.6 % more mission reward at m10n50 than 4 and 2 for no
+    # measurable time: a sweep that changes nothing ends the search (reports/scale.md,
+    # default-solver table).
     candidates: int = 8
     passes: int = 4
     loiter: bool = True

@@ -31,7 +31,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from crh_opt.problem import PkProblem
+from crh_opt.crh.problem import PkProblem
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from crh_opt.scenario import Scenario, parse
+from crh_opt.model import Scenario, parse
 
 os.environ.setdefault("MPLBACKEND", "Agg")  # plots are written in-process, headless
 

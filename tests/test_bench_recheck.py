@@ -10,8 +10,8 @@ import json
 from pathlib import Path
 
 from benchmarks import bench_certified
-from crh_opt.bounding import compute_bound
-from crh_opt.families import FAMILIES
+from crh_opt.workflow.bounding import compute_bound
+from crh_opt.workflow.families import FAMILIES
 
 FINE = "helper_levels=0.9/0.6/0.3/0.1/0.03,ng_size=4"
 

@@ -15,15 +15,16 @@ from typing import Any
 import numpy as np
 import pytest
 from conftest import make_scenario, target, vehicle
+from helpers.bounds import plain_key
 
 from bounds import kernels as K
 from bounds.exhaustive import sequence_count
 from bounds.model import step_model
+from bounds.options import ExhaustiveOptions
 from bounds.result import FORMAT
-from crh_opt.bounding import compute_all, compute_bound
 from crh_opt.errors import OptionError, ScenarioError
-from crh_opt.plugins import BOUNDS
-from crh_opt.scenario import Scenario, parse
+from crh_opt.model import Scenario, parse
+from crh_opt.workflow.bounding import compute_all, compute_bound
 
 TOL = 1e-9
 FAST = {"feasible_time": 0.02}
@@ -264,7 +265,10 @@ def test_relaxations_bound_the_exhaustive_optimum() -> None:
            + instances(23, 40, (2, 3, 4), (4,)))
     tighter = 0
     for sc in scs:
-        ex, asg, lp, *_ = compute_all(sc, {name: FAST for name in BOUNDS})
+        # The route bound is tried against the exact optimum in test_route_bound.
+        shared: dict[str, Any] = {}
+        ex, asg, lp = (compute_bound(sc, name, FAST, shared)
+                       for name in ("exhaustive", "assignment", "lp"))
         assert ex.ok and asg.ok and lp.ok, (ex.status, asg.status, lp.status)
         opt = ex.bound
         assert asg.bound >= opt - TOL * (1 + opt)
@@ -331,9 +335,8 @@ def test_node_bounds_hold_from_mid_sequence_states() -> None:
         sub = arr.restricted(pos, t, rest)
         # Plain enumeration of every completion from the state (checked against brute force in
         # test_exhaustive_matches_brute_force).
-        none = np.zeros((rest.size, 2), np.int64)
-        best = K.search(sub, 0, False, 0, -np.inf, none, np.inf, 256)[0]
-        fastest = -K.search(sub, 1, False, 0, -np.inf, none, np.inf, 256)[0]
+        best = plain_key(sub, K.REWARD)
+        fastest = -plain_key(sub, K.COMPLETION)
         scratch = K.make_scratch(arr)
         for use in (0, 2):
             ub = K.remaining_bound(pos, t, done, arr, use, scratch)
@@ -432,13 +435,15 @@ def test_bad_method_and_options() -> None:
 
 
 def test_too_many_targets_is_refused_up_front() -> None:
-    """Exhaustive search refuses N > max_targets at once (status too_large, no bound) and
-    still reports the time lower bound; assignment handles the same model."""
+    """Exhaustive search refuses N > max_targets before any work (status too_large, no bound,
+    no node generated, no incumbent sought) and still reports the time lower bound; assignment
+    handles the same model. (How long the refusal takes is printed by bench_bounds.)"""
     (sc,) = instances(61, 1, (30,))
     res = compute_bound(sc, "exhaustive", {"max_targets": 12})
     assert res.status.startswith("too_large: 30 targets exceed max_targets = 12")
     assert res.bound is None and not res.ok and res.time_lower_bound is not None
-    assert res.elapsed_s < 1.0
+    assert res.evaluations == 0 and res.feasible_value is None
+    assert "reward_nodes" not in res.info and "incumbent_s" not in res.info
     assert compute_bound(sc, "assignment", FAST).ok
 
 
@@ -450,4 +455,7 @@ def test_time_limit_stops_the_search_with_a_status() -> None:
     assert res.status.startswith("time_limit: the reward search stopped")
     assert res.bound is None and res.sequence == () and not res.ok
     assert res.feasible_value is not None and res.feasible_value > 0
-    assert res.elapsed_s < 5.0
+    # Stopped by the clock, long before the work budget, and the time search never ran. (How
+    # far past its limit it stops is printed by bench_bounds.)
+    assert 0 < res.info["reward_nodes"] < ExhaustiveOptions().max_nodes
+    assert "time_nodes" not in res.info and res.min_completion_time is None

@@ -8,6 +8,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import pytest
 from conftest import SCENARIOS, CliRun, assert_clean_error, make_doc, target, vehicle
 
 FIG4 = str(SCENARIOS / "paper_fig4.json")
@@ -106,7 +107,7 @@ def test_bound_command_imports_nothing_heavy() -> None:
     ``crh-opt --help`` stays fast."""
     code = (
         "import argparse, sys\n"
-        "import crh_opt.commands.bound as c\n"
+        "import crh_opt.cli.bound as c\n"
         "c.configure(argparse.ArgumentParser())\n"
         "print([m for m in ('ortools', 'cvxpy', 'networkx', 'numba') if m in sys.modules])\n"
     )
@@ -114,3 +115,22 @@ def test_bound_command_imports_nothing_heavy() -> None:
                           timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+
+
+def test_unsupported_missions_are_answered_before_any_kernel_compiles(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A mission no step-model method supports (moving targets) gets every method's
+    ``unsupported`` at once: no method even warms its kernels up (compiling them took ~47 s on
+    a cold cache)."""
+    import bounds.kernels
+    from crh_opt.model import load_scenario
+    from crh_opt.workflow.bounding import compute_all
+
+    def no_compiling() -> float:
+        raise AssertionError("a kernel was warmed up for an unsupported mission")
+
+    monkeypatch.setattr(bounds.kernels, "warm_up", no_compiling)
+    sc = load_scenario(SCENARIOS / "moving_targets.json")
+    results = compute_all(sc)
+    assert results and all(r.status.startswith("unsupported: moving targets") for r in results)
+    assert all(r.bound is None for r in results)

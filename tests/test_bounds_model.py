@@ -21,9 +21,8 @@ from conftest import SCENARIOS, make_doc, make_scenario, target, vehicle
 import crh_opt
 from bounds import kernels as K
 from bounds.model import step_model
-from crh_opt.bounding import compute_all, compute_bound
-from crh_opt.plugins import BOUNDS
-from crh_opt.scenario import Scenario, load_scenario, parse
+from crh_opt.model import Scenario, load_scenario, parse
+from crh_opt.workflow.bounding import BOUNDS, compute_all, compute_bound
 
 TOL = 1e-9
 

@@ -13,10 +13,10 @@ import pytest
 import crh_opt
 from bounds.certified import certified
 from bounds.options import CertifiedOptions
-from crh_opt.bounding import compute_bound
 from crh_opt.errors import OptionError
-from crh_opt.families import FAMILIES
-from crh_opt.scenario import parse
+from crh_opt.model import parse
+from crh_opt.workflow.bounding import compute_bound
+from crh_opt.workflow.families import FAMILIES
 
 CONTROLLERS = [("crh", "paper", "grid"), ("crh", "recommended", None), ("crh", "team", None),
                ("crh", "lookahead", None), ("crh", "paper", "multistart"),
@@ -28,12 +28,16 @@ FAMILIES_TRIED = ["m2n1", "m2n4", "m2n6-emerging", "m3n6-failures", "m3n6-emergi
 @pytest.mark.parametrize("family", FAMILIES_TRIED)
 def test_no_controller_exceeds_the_certified_bound(family: str) -> None:
     """Three missions per family (emerging targets, failures, vanishing targets, joining
-    vehicles among them), six controllers each: no expected reward above the bound."""
+    vehicles among them), each controller on one of them (two a mission, in turn): no expected
+    reward above the bound. Every controller meets every family; the rest of the combinations
+    are `benchmarks.bench_certified`'s (thousands of missions)."""
+    per_mission = len(CONTROLLERS) // 3
     for seed in range(3):
         sc = FAMILIES[family].generate(seed)
         b = compute_bound(sc, "certified")
         assert b.ok, b.status
-        for policy, formulation, solver in CONTROLLERS:
+        for policy, formulation, solver in CONTROLLERS[seed * per_mission:
+                                                       (seed + 1) * per_mission]:
             got = crh_opt.simulate(sc, solver, None, formulation, seed, policy=policy)
             assert got.total_reward <= b.bound * (1 + 1e-9), (policy, formulation, seed)
 
@@ -114,7 +118,7 @@ def test_a_pair_bound_is_close_on_table_one() -> None:
     within 15 % of the recommended controller's reward, and above it."""
     from pathlib import Path
 
-    from crh_opt.scenario import load_scenario
+    from crh_opt.model import load_scenario
 
     for k in range(1, 6):
         sc = load_scenario(Path(__file__).parent.parent / "scenarios" / f"table1_case{k}.json")

@@ -140,7 +140,7 @@ def test_validate(cli: Cli, tmp_path: Path) -> None:
 
 def test_misuse_gets_one_line_errors(cli: Cli, tmp_path: Path) -> None:
     """Unknown solver, bad --solver-opt, unreadable file, unwritable output: exit 2, one line."""
-    assert_clean_error(cli("simulate", FIG3, "--solver", "nope"), "invalid choice")
+    assert_clean_error(cli("simulate", FIG3, "--solver", "nope"), "unknown solver 'nope'")
     assert_clean_error(cli("simulate", FIG3, "--solver-opt", "resolution=abc"), "resolution")
     assert_clean_error(cli("simulate", FIG3, "--solver-opt", "bogus=1"), "unknown option")
     assert_clean_error(cli("simulate", FIG3, "--solver-opt", "resolution=2"), ">= 4")
@@ -192,3 +192,54 @@ def test_help_exits_0(cli: Cli) -> None:
     for args in (("--help",), ("simulate", "--help"), ("bound", "--help")):
         run = cli(*args)
         assert run.returncode == 0 and run.stdout.startswith("usage: crh-opt"), run.stderr
+
+
+def test_name_key_value_specs_for_solvers_and_policies(cli: Cli, tmp_path: Path) -> None:
+    """``NAME:key=value`` works for solvers and policies in simulate and sweep: the options
+    reach what runs (recorded in the result and the rows), a bad option is one line."""
+    out = tmp_path / "run.json"
+    run = cli("simulate", FIG3, "--solver", "grid:resolution=24", "--json", "--out", str(out))
+    assert run.returncode == 0, run.stderr
+    doc = json.loads(out.read_text())
+    assert doc["solver"]["name"] == "grid" and doc["solver"]["options"]["resolution"] == 24
+    run = cli("simulate", FIG3, "--policy", "routing:grouping=search,team_size=2", "--json",
+              "--out", str(out))
+    assert run.returncode == 0, run.stderr
+    assert json.loads(out.read_text())["policy"] == "routing"
+    assert_clean_error(cli("simulate", FIG3, "--policy", "routing:nope=1"), "policy routing",
+                       "unknown option 'nope'")
+    assert_clean_error(cli("simulate", FIG3, "--solver", "grid:resolution=x"), "resolution")
+    rows = tmp_path / "rows.jsonl"
+    run = cli("sweep", "--family", "m2n1", "--seeds", "0:1", "--workers", "0", "--out",
+              str(rows), "--solver", "grid:resolution=12,grid:resolution=24,refine=2",
+              "--policy", "crh,routing:grouping=search")
+    assert run.returncode == 0, run.stderr
+    got = [json.loads(line) for line in rows.read_text().splitlines()]
+    assert sorted((r["solver_options"].get("resolution"), r["solver_options"].get("refine"))
+                  for r in got if r["policy"] == "crh") == [("12", None), ("24", "2")]
+    assert {r["policy"] for r in got} == {"crh", "routing:grouping=search"}
+    assert_clean_error(cli("sweep", "--family", "m2n1", "--out", str(tmp_path / "x.jsonl"),
+                           "--solver", "ipopt:resolution=12"), "solver ipopt",
+                       "unknown option 'resolution'")
+
+
+def test_validate_names_the_mission_model_and_warns_of_impossible_teams(
+        cli: Cli, tmp_path: Path) -> None:
+    """validate's summary names moving, vanishing and joining parts and teams of b; a target
+    needing more vehicles than the mission ever has is a warning (still exit 0)."""
+    from conftest import target, vehicle
+
+    doc = make_doc(vehicles=[vehicle("v1", 0, 0), vehicle("v2", 5, 0),
+                             vehicle("v3", 9, 9, appears_at=4.0)],
+                   targets=[target("t1", 10, 0, team_size=5),
+                            target("t2", 3, 8, team_size=3, disappears_at=50.0),
+                            target("t3", 6, 6, motion={"velocity": [0.1, 0.0]})])
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(doc))
+    run = cli("validate", str(path))
+    assert run.returncode == 0, run.stderr
+    first, *rest = run.stdout.strip().splitlines()
+    assert "3 vehicles (0 failing, 1 joining)" in first
+    assert "3 targets (0 emerging, 1 moving, 1 vanishing, teams: 1 need 3, 1 need 5)" in first
+    assert rest == [f"{path}: warning: target t1 needs 5 vehicles and the mission has only 3: "
+                    "it can only be visited, at p_min"]

@@ -9,6 +9,7 @@ search short.
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from collections.abc import Callable, Iterator
@@ -19,11 +20,12 @@ from typing import Any
 import pytest
 
 import crh_opt
-from crh_opt.bounding import compute_bound
-from crh_opt.families import get_family
-from crh_opt.formulations import get_formulation
-from crh_opt.plugins import BOUNDS, FORMULATIONS, SOLVERS, policy_names
-from crh_opt.scenario import Scenario
+from crh_opt.crh import FORMULATIONS, SOLVERS
+from crh_opt.crh.formulations import get_formulation
+from crh_opt.model import Scenario
+from crh_opt.sim import RunControl, policy_names
+from crh_opt.workflow.bounding import BOUNDS, compute_bound
+from crh_opt.workflow.families import get_family
 
 SEED = 3
 # Control steps of a CRH mission: enough for many re-plans, few enough to keep the file fast.
@@ -69,7 +71,7 @@ def test_solver_is_deterministic(solver: str) -> None:
 
     def run() -> str:
         return crh_opt.simulate(sc, solver=solver, formulation=form, seed=SEED,
-                                max_steps=CRH_STEPS).to_json(timing=False)
+                                control=RunControl(max_steps=CRH_STEPS)).to_json(timing=False)
 
     first, second = twice(run)
     assert first == second
@@ -82,8 +84,9 @@ def test_policy_is_deterministic(policy: str) -> None:
     steps = CRH_STEPS if policy == "crh" else 100_000
 
     def run() -> str:
-        return crh_opt.simulate(sc, policy=policy, seed=SEED, max_steps=steps).to_json(
-            timing=False)
+        control = RunControl(max_steps=steps)
+        res = crh_opt.simulate(sc, policy=policy, seed=SEED, control=control)
+        return res.to_json(timing=False)
 
     first, second = twice(run)
     assert first == second
@@ -118,10 +121,10 @@ def test_bound_is_deterministic(method: str, family: str, options: dict[str, Any
 @pytest.mark.slow
 # The assignment policy's heuristic gets a smaller move budget than its default (1000 against
 # 10,000: ~3 s a mission instead of ~22 s); the budget, not the clock, still ends its searches,
-# which is what the issue's case (wall-clock stops at 10 vehicles, 50 targets) needs checked.
+# which is what wall-clock stops at 10 vehicles, 50 targets would break.
 @pytest.mark.parametrize("policy", ["assignment:max_moves=1000", "routing"])
 def test_baseline_policy_is_deterministic_at_m10n50(policy: str) -> None:
-    """The issue's case: the baselines at 10 vehicles and 50 targets, same reward twice."""
+    """The baselines at 10 vehicles and 50 targets: the same result twice."""
     sc = mission("m10n50")
 
     def run() -> str:
@@ -140,17 +143,29 @@ def test_bound_is_deterministic_at_m10n50(method: str) -> None:
     assert first == second
 
 
-def test_no_search_is_limited_by_time_by_default() -> None:
-    """The defaults carry no wall-clock limit; work limits stop the searches."""
-    from bounds.options import AssignmentOptions, ExhaustiveOptions, LPOptions
-    from policies.assignment import AssignmentOptions as PolicyOptions
+def test_no_search_is_limited_by_time_by_default(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The default searches stop on work, never on the clock: with a wall clock that jumps a
+    million seconds at every reading, every default bound and the assignment baseline give
+    exactly what they give with the real clock, while an opt-in limit does stop (the
+    control: the clock the searches would read is the one patched here)."""
+    import itertools
+    import time
 
-    ex = ExhaustiveOptions()
-    assert ex.time_limit is None and ex.feasible_time is None and ex.max_nodes > 0
-    assert AssignmentOptions().feasible_time is None
-    assert LPOptions().time_limit == float("inf") and LPOptions().feasible_time is None
-    pol = PolicyOptions()
-    assert pol.time_limit is None and pol.max_nodes > 0 and pol.max_moves > 0
+    sc, small = mission("m2n12"), mission("m2n8")  # searches long enough to read the clock
+    methods = ("exhaustive", "assignment", "lp")
+
+    def everything() -> list[str]:
+        docs = [json.dumps(compute_bound(sc, m).to_dict(timing=False), sort_keys=True)
+                for m in methods]
+        return [*docs,
+                crh_opt.simulate(small, policy="assignment", seed=SEED).to_json(timing=False)]
+
+    real = everything()
+    clock = itertools.count(0.0, 1e6)
+    monkeypatch.setattr(time, "perf_counter", lambda: float(next(clock)))
+    assert everything() == real
+    limited = compute_bound(sc, "exhaustive", {"time_limit": 1.0})
+    assert "time_limit" in limited.status
 
 
 def test_opt_in_time_limit_marks_results_not_reproducible() -> None:

@@ -1,4 +1,4 @@
-"""Edge cases that must work and terminate, each with its outcome asserted (issue 7)."""
+"""Edge cases that must work and terminate, each with its outcome asserted."""
 
 from __future__ import annotations
 
@@ -7,11 +7,12 @@ import math
 import numpy as np
 import pytest
 from conftest import make_doc, make_scenario, target, vehicle
-from test_simulator import FixedHeadings
+from helpers.fixed import FixedHeadings
 
 from crh_opt import expected_reward, parse, plan, simulate
-from crh_opt.reward import reward
-from crh_opt.simulator import run_mission
+from crh_opt.model.reward import reward
+from crh_opt.sim import RunControl
+from crh_opt.sim.simulator import run_mission
 
 
 def _translated(doc: dict, dx: float, dy: float) -> dict:
@@ -151,6 +152,21 @@ def test_target_appearing_under_a_vehicle_is_captured_at_appearance() -> None:
 def test_step_limit_is_reported() -> None:
     """--max-steps caps a mission and says so."""
     sc = make_scenario(targets=[target("a", 30, 30)])
-    res = simulate(sc, max_steps=2)
+    res = simulate(sc, control=RunControl(max_steps=2))
     assert len(res.steps) == 2 and res.end_reason == "step_limit"
     assert np.isfinite(res.end_time)
+
+
+@pytest.mark.parametrize("formulation", ["paper", "team"])
+def test_a_late_target_worth_nothing_is_skipped_to_exactly(formulation: str) -> None:
+    """mission_time 1e12 with a target appearing at 5e11, long after its reward is spent: the
+    controller has nothing to plan for (every active reward exactly 0 from then on), holds its
+    headings, and the simulator jumps event to event to the end in a few steps."""
+    doc = make_doc(targets=[target("t1", 10, 0), target("t2", 5, 5, appears_at=5e11)])
+    doc["mission_time"] = 1e12
+    res = simulate(parse(doc), formulation=formulation)
+    assert res.end_reason == "mission_time" and res.end_time == 1e12
+    assert len(res.steps) < 200, len(res.steps)
+    assert [c.target for c in res.captures] == ["t1"]
+    late = [s for s in res.steps if s.time >= 5e11]
+    assert late and all(s.status == "idle" for s in late)

@@ -11,11 +11,9 @@ import pytest
 
 from bounds.emerging import emerging_ceiling
 from crh_opt.api import simulate
-from crh_opt.capture import capture_probability
 from crh_opt.errors import OptionError
-from crh_opt.families import get_family
-from crh_opt.reward import reward
-from crh_opt.scenario import Motion, Scenario
+from crh_opt.model import Motion, Scenario, capture_probability, reward
+from crh_opt.workflow.families import get_family
 
 AREA = 20.0
 
@@ -83,20 +81,64 @@ def test_no_reactive_strategy_beats_the_ceiling(m: int) -> None:
     assert best >= 0.85 * ceiling
 
 
-def test_simulated_missions_stay_below_the_ceiling_on_average() -> None:
-    """Over 40 missions of m2n6-emerging under the team formulation and the routing policy,
-    the mean reward from emerging targets is below the mean ceiling."""
-    fam = get_family("m2n6-emerging")
-    ceilings, got = [], {"team": [], "routing": []}
-    for seed in range(40):
-        sc = fam.generate(seed)
-        late = {t.id for t in sc.targets if t.appears_at > 0}
-        ceilings.append(emerging_ceiling(sc, fam.area).value)
-        for name, kw in (("team", {"formulation": "team"}), ("routing", {"policy": "routing"})):
-            res = simulate(sc, seed=seed, **kw)
-            got[name].append(sum(c.reward for c in res.captures if c.target in late))
-    for name, values in got.items():
-        assert 0.0 < np.mean(values) <= np.mean(ceilings), (name, np.mean(values))
+def _waiting_pair(position: tuple[float, float]) -> Scenario:
+    """Two vehicles waiting at the centre of the square and one target appearing at
+    ``position`` at t = 10: the pair owns the square, the placement the ceiling assumes."""
+    sc = _one_emerging(2, appears=10.0)
+    vehicles = tuple(dataclasses.replace(v, position=(AREA / 2, AREA / 2))
+                     for v in sc.vehicles)
+    late = dataclasses.replace(sc.targets[1], position=position)
+    return dataclasses.replace(sc, vehicles=vehicles, targets=(late,))
+
+
+@pytest.mark.parametrize("controller", [{"formulation": "recommended"}, {"policy": "routing"}])
+def test_a_waiting_pair_gets_close_to_the_ceiling_in_the_simulator(controller: dict) -> None:
+    """A pair waiting at the centre, the target appearing at each point of a 6 x 6 grid over
+    the square (the uniform law of the derivation): the simulated mean reward stays below the
+    ceiling and reaches 85 % of it (measured: 90 %), so the ceiling can be neither wrong nor
+    loose by more than about 10 %."""
+    ceiling = emerging_ceiling(_waiting_pair((0.0, 0.0)), AREA).value
+    g = (np.arange(6) + 0.5) * AREA / 6
+    got = [simulate(_waiting_pair((float(x), float(y))), seed=0, **controller).total_reward
+           for x in g for y in g]
+    assert 0.85 * ceiling <= float(np.mean(got)) <= ceiling, (np.mean(got), ceiling)
+
+
+def _expected_phi(sc: Scenario, m: int) -> float:
+    """``E[phi(rho sqrt(U))]`` of the emerging target written out from the derivation
+    (docs/bounds.md), on finer grids than `emerging_ceiling`'s and without its rounding up:
+    the nearest vehicle leads and the helper closes in, or another vehicle leads from at least
+    as far."""
+    t = sc.targets[1]
+    tab = sc.capture_table
+    v = sc.vehicles[0].speed
+    rho = math.sqrt(2.0 * AREA * AREA / (math.pi * m))
+    d = rho * np.sqrt((np.arange(4000) + 0.5) / 4000)
+    w = np.linspace(0.0, 3.0 * rho / v, 3001)
+
+    def worth(at: np.ndarray) -> np.ndarray:
+        return np.where(at > sc.mission_time, 0.0,
+                        reward(at, t.reward, t.deadline, t.alpha, t.beta))
+
+    def p(h: np.ndarray) -> np.ndarray:
+        return capture_probability(h, tab.d_star[1, 0, 1], tab.p_max[1, 0, 1],
+                                   tab.p_min[1, 0, 1], tab.decay[1, 0, 1])
+
+    near = (worth(t.appears_at + w)[None, :]
+            * p(np.maximum(d[:, None] - v * w[None, :], 0.0))).max(axis=1)
+    far = worth(t.appears_at + np.maximum(d - t.size, 0.0) / v) * p(np.zeros(1))
+    return float(np.maximum(near, far).mean())
+
+
+@pytest.mark.parametrize("m", [2, 3, 8])
+@pytest.mark.parametrize("appears", [10.0, 30.0])
+def test_the_ceiling_is_the_expectation_it_derives(m: int, appears: float) -> None:
+    """Against the expectation computed here independently: never below it (it is a bound of
+    that expectation) and within 0.2 % above it (its grids round up by about 0.05 %)."""
+    sc = _one_emerging(m, appears=appears)
+    want = _expected_phi(sc, m)
+    got = emerging_ceiling(sc, AREA).per_target[sc.targets[1].id]
+    assert want * (1 - 1e-3) <= got <= want * (1 + 2e-3), (got, want)
 
 
 def test_known_answers() -> None:

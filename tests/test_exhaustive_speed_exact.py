@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from helpers.bounds import bench_mission, plain_key
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -23,7 +24,7 @@ from bounds.kernels.memo import canonical, make_memo, vehicle_classes
 from bounds.kernels.node_bounds import path_table
 from bounds.model import KernelArrays, StepModel, step_model
 from bounds.options import ExhaustiveOptions
-from crh_opt.scenario import parse
+from crh_opt.model import parse
 
 TOL = 1e-9
 DATA = Path(__file__).parent / "data"
@@ -69,35 +70,12 @@ def doc(rng: np.random.Generator, n: int, m: int, *, equal_speeds: bool = False,
             "vehicles": vehicles, "targets": targets, "capture": capture}
 
 
-def mission(rng: np.random.Generator, n: int, m: int) -> dict[str, Any]:
-    """The benchmark family of ``benchmarks/bench_bounds.py`` (copied: tests do not import the
-    benchmarks): identical unit-speed vehicles and targets uniform in 20 x 20, the paper's
-    capture values, deadlines around a tour's length."""
-    tour = 0.7124 * math.sqrt(n * 400.0)
-    return {
-        "format": "crh-scenario/1", "name": f"bench-n{n}-m{m}", "mission_time": 4 * tour,
-        "vehicles": [{"id": f"v{i}", "position": [float(x) for x in rng.uniform(0, 20, 2)],
-                      "speed": 1.0} for i in range(m)],
-        "targets": [{"id": f"t{j}", "position": [float(x) for x in rng.uniform(0, 20, 2)],
-                     "reward": float(rng.uniform(40, 60)),
-                     "deadline": float(rng.uniform(1, 2) * tour), "alpha": 0.5, "beta": 0.1,
-                     "size": 0.1} for j in range(n)],
-        "capture": {"d_star": 2.0, "p_max": 1.0, "p_min": 0.0, "decay": 2.0},
-    }
-
-
-def plain(arrays: KernelArrays, mode: int) -> float:
-    """The optimum key by plain enumeration of every sequence."""
-    none = np.zeros((arrays.targets.shape[0], 2), np.int64)
-    return float(K.search(arrays, mode, False, 0, -np.inf, none, np.inf, 256)[0])
-
-
 def pruned(arrays: KernelArrays, mode: int, bits: int, memo_min: int = 1) -> tuple[float, int]:
     """The optimum key and the states dropped, by the pruned search with a dominance table."""
     none = np.zeros((arrays.targets.shape[0], 2), np.int64)
-    out = K.search(arrays, mode, True, 2 if mode == 0 else 0, -np.inf, none, np.inf, 256, 0,
-                   bits, memo_min)
-    return float(out[0]), int(out[5])
+    out = K.search(arrays, K.SearchOptions(mode, True, 2 if mode == K.REWARD else 0,
+                                           memo_bits=bits, memo_min=memo_min), -np.inf, none)
+    return float(out.best), int(out.dominated)
 
 
 def close(a: float, b: float) -> bool:
@@ -120,7 +98,7 @@ def test_dominance_keeps_both_optima() -> None:
         for mode in (0, 1):
             value, drops = pruned(arrays, mode, memo_bits(n))
             dropped += drops
-            assert close(value, plain(arrays, mode)), (k, mode)
+            assert close(value, plain_key(arrays, mode)), (k, mode)
     assert dropped > 3000
 
 
@@ -133,7 +111,7 @@ def test_a_tiny_table_stays_exact() -> None:
         sc = parse(doc(rng, 5 if m == 2 else 4, m, equal_speeds=True, grid=True))
         arrays = step_model(sc).kernel_arrays()
         for mode in (0, 1):
-            assert close(pruned(arrays, mode, 2)[0], plain(arrays, mode))
+            assert close(pruned(arrays, mode, 2)[0], plain_key(arrays, mode))
 
 
 def test_identical_vehicles_starting_together_are_merged() -> None:
@@ -154,7 +132,7 @@ def test_identical_vehicles_starting_together_are_merged() -> None:
     for mode in (0, 1):
         value, drops = pruned(arrays, mode, 10)
         assert drops > 0
-        assert close(value, plain(arrays, mode))
+        assert close(value, plain_key(arrays, mode))
 
 
 def swap_is_symmetry(arrays: KernelArrays, u: int, v: int) -> bool:
@@ -248,7 +226,7 @@ def test_separation_bounds_hold_from_mid_sequence_states() -> None:
         arr = model.kernel_arrays()
         pos, t, done = random_state(model, rng)
         sub = arr.restricted(pos, t, np.flatnonzero(~done))
-        best, fastest = plain(sub, 0), -plain(sub, 1)
+        best, fastest = plain_key(sub, 0), -plain_key(sub, 1)
         scratch = K.make_scratch(arr)
         for use in (0, 2):
             assert K.remaining_bound(pos, t, done, arr, use, scratch) >= best - TOL * (1 + best)
@@ -293,7 +271,7 @@ def test_benchmark_family_equals_plain_enumeration() -> None:
     table's best case), `exhaustive` with its defaults and with ``prune=False`` agree on the
     optimum and the minimum completion time; the best sequence replays to the optimum."""
     for seed, n, m in ((2024, 6, 2), (2025, 7, 2), (2026, 4, 3), (2027, 5, 3)):
-        model = step_model(parse(mission(np.random.default_rng(seed), n, m)))
+        model = step_model(parse(bench_mission(np.random.default_rng(seed), n, m)))
         fast = exhaustive(model, ExhaustiveOptions())
         slow = exhaustive(model, ExhaustiveOptions(prune=False))
         assert fast.ok and slow.ok
@@ -318,8 +296,8 @@ def test_property_exhaustive_equals_plain_enumeration(seed: int, n: int, m: int,
                                  grid=grid)))
     fast = exhaustive(model, ExhaustiveOptions(feasible_moves=200))
     arrays = model.kernel_arrays()
-    assert close(fast.bound, plain(arrays, 0))
-    assert close(fast.min_completion_time, -plain(arrays, 1))
+    assert close(fast.bound, plain_key(arrays, 0))
+    assert close(fast.min_completion_time, -plain_key(arrays, 1))
 
 
 
@@ -333,5 +311,5 @@ def test_a_state_reached_at_two_times_keeps_the_earlier() -> None:
     arrays = step_model(sc).kernel_arrays()
     value, drops = pruned(arrays, 0, memo_bits(len(sc.targets)))
     assert drops > 0
-    assert close(value, plain(arrays, 0))
+    assert close(value, plain_key(arrays, 0))
     assert math.isclose(value, 219.46797100526373, rel_tol=1e-9)

@@ -21,16 +21,17 @@ from conftest import CliRun
 
 from crh_opt.api import simulate
 from crh_opt.errors import OptionError
-from crh_opt.families import (
+from crh_opt.workflow.families import (
     FAMILIES,
-    Family,
     family_digest,
     family_from_spec,
     family_spec,
     get_family,
     resolve_family,
 )
-from crh_opt.sweep import expand, read_rows, run_sweep
+from crh_opt.workflow.family import Family
+from crh_opt.workflow.sweep import read_rows, run_sweep
+from crh_opt.workflow.tasks import expand
 
 SEEDS = (0, 1, 7)
 

@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 from conftest import SCENARIOS
 
 from crh_opt import load_scenario, simulate
-from crh_opt.controller import CRHController
-from crh_opt.problem import PkProblem
-from crh_opt.simulator import run_mission
-from crh_opt.solving import SolveResult, make_solver
+from crh_opt.crh.controller import CRHController
+from crh_opt.crh.problem import PkProblem
+from crh_opt.crh.solving import SolveResult, make_solver
+from crh_opt.sim import RunControl
+from crh_opt.sim.simulator import run_mission
 
 FIG3 = SCENARIOS / "paper_fig3.json"
 
@@ -76,7 +76,7 @@ def test_raising_and_nan_solvers_fall_back_and_the_mission_goes_on() -> None:
 def test_no_fallback_holds_headings_and_records_the_failure() -> None:
     """Without a fallback the vehicles hold their headings for the step; nothing crashes."""
     sc = load_scenario(FIG3)
-    res = run_mission(sc, CRHController(sc, Raising()), max_steps=5)
+    res = run_mission(sc, CRHController(sc, Raising()), control=RunControl(max_steps=5))
     assert len(res.steps) == 5
     assert all("solver exploded" in s.status for s in res.steps)
     assert all(s.headings == res.steps[0].headings for s in res.steps)
@@ -84,9 +84,7 @@ def test_no_fallback_holds_headings_and_records_the_failure() -> None:
 
 def test_ipopt_time_limit_is_a_recorded_failure() -> None:
     """IPOPT stopped by its CPU-time limit reports it; the controller falls back to the grid."""
-    started = time.perf_counter()
     res = simulate(FIG3, solver="ipopt", solver_options={"max_cpu_time": "1e-9", "polish": "0"})
-    assert time.perf_counter() - started < 120
     failed = [s for s in res.steps if s.fallback]
     assert failed and res.all_visited
     first = next(s for s in res.steps if s.horizon is not None)

@@ -2,20 +2,18 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from conftest import make_scenario, target, vehicle
 
 from crh_opt import expected_reward
 from crh_opt.api import initial_state, simulate
-from crh_opt.continuation import continuation, pair_p_max
+from crh_opt.crh import FORMULATIONS
+from crh_opt.crh.formulations import Lookahead, Scoring, get_formulation
+from crh_opt.crh.problem import build_problem
 from crh_opt.errors import OptionError
-from crh_opt.formulations import Formulation
-from crh_opt.plugins import FORMULATIONS
-from crh_opt.problem import build_problem
-from crh_opt.reward import reward
+from crh_opt.model.reward import reward
+from crh_opt.objective.continuation import continuation, pair_p_max
 
 
 def _problem(sc, name):  # type: ignore[no-untyped-def]
@@ -108,8 +106,8 @@ def test_wait_known_answer() -> None:
     """Helper 5 from the target, lead 1: waiting 3 s for the helper to reach d* = 2 pays."""
     sc = make_scenario(vehicles=[vehicle("v1", 0, 0), vehicle("v2", 0, 0)],
                        targets=[target("a", 10, 0, size=1e-9)])
-    p = build_problem(sc, initial_state(sc), dataclasses.replace(
-        FORMULATIONS["wait"], capture_timing="center"), 0.3)
+    p = build_problem(sc, initial_state(sc),
+                      FORMULATIONS["wait"].derive("wait-center", capture_timing="center"), 0.3)
     assert p is not None
     (term,) = p.terms(np.array([0.0, np.pi]))  # lead ends at 10-0, helper at -10 (20 away)
     # lead arrives at T = 10 exactly; helper needs (20 - 2) / 1 = 18 s to reach d*.
@@ -122,11 +120,15 @@ def test_wait_known_answer() -> None:
 def test_continuation_exact_limit_and_validation() -> None:
     """Options are validated; `exact` caps the enumerated targets."""
     with pytest.raises(OptionError, match="lookahead_exact"):
-        Formulation("x", "x", lookahead_exact=0)
+        Lookahead(exact=0)
     with pytest.raises(OptionError, match="discount"):
-        Formulation("x", "x", discount=1.5)
+        Lookahead(discount=1.5)
     with pytest.raises(OptionError, match="strategy"):
-        Formulation("x", "x", strategy="hover")  # type: ignore[arg-type]
+        Scoring(strategy="hover")  # type: ignore[arg-type]
+    with pytest.raises(OptionError, match="lookahead_exact must be in"):
+        get_formulation("lookahead:lookahead_exact=9")
+    with pytest.raises(OptionError, match="needs the lookahead part"):
+        get_formulation("consistent:lookahead_exact=3")
     sc = make_scenario(targets=[target(f"t{k}", 3 * k, 5) for k in range(5)])
     p = _problem(sc, "consistent")
     few = continuation(p.targets, p.positions, p.speeds, p.horizon, p.reach, exact=1)
@@ -137,12 +139,16 @@ def test_continuation_exact_limit_and_validation() -> None:
 
 def test_overrides_derive_a_validated_formulation() -> None:
     """NAME:key=value derives a formulation; bad keys and values are one-line errors."""
-    from crh_opt.formulations import get_formulation
+    from crh_opt.crh.formulations import get_formulation
 
     f = get_formulation("turn-cost:turn_weight=3,action_fraction=0.25")
-    assert (f.name, f.turn_weight, f.action_fraction) == (
+    assert (f.name, f.scoring.turn_weight, f.horizons.action_fraction) == (
         "turn-cost:turn_weight=3,action_fraction=0.25", 3.0, 0.25)
-    assert get_formulation("lookahead:lookahead=false").lookahead is False
+    assert f.scoring.capture_timing == "boundary"  # the rest of the part is kept
+    assert get_formulation("lookahead:lookahead=false").lookahead is None
+    assert get_formulation("consistent:lookahead=true").lookahead == Lookahead()
+    team = get_formulation("team:team_regroup=0,team_size=3")
+    assert team.team is not None and (team.team.regroup, team.team.size) == (0, 3)
     for bad, words in [("paper:nope=1", "bad override"), ("paper:turn_weight=x", "not a valid"),
                        ("paper:turn_weight=-1", "turn_weight must be >= 0"),
                        ("nosuch", "unknown formulation")]:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from crh_opt.geometry import first_entry_times
+from crh_opt.model.geometry import first_entry_times
 
 
 def entry(

@@ -12,35 +12,11 @@ from typing import Any
 import numpy as np
 import pytest
 from conftest import make_doc
+from helpers.mutations import TOML
 
 from crh_opt.api import plan
 from crh_opt.cli import main
-from crh_opt.scenario import parse
-
-TOML = """\
-format = "crh-scenario/1"
-name = "my_mission"
-mission_time = 100.0
-
-[[vehicles]]
-id = "v1"
-position = [0.0, 0.0]
-speed = 1.0
-
-[[vehicles]]
-id = "v2"
-position = [0.0, 4.0]
-speed = 1.0
-
-[[targets]]
-id = "t1"
-position = [10.0, 0.0]
-reward = 50.0
-deadline = 30.0
-alpha = 0.5
-beta = 0.1
-size = 0.1
-"""
+from crh_opt.model import parse
 
 
 def cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
@@ -69,7 +45,7 @@ def write(tmp_path: Path, doc: dict[str, Any], name: str = "mission.json") -> st
 
 @pytest.fixture
 def mission_toml(tmp_path: Path) -> str:
-    """The issue's ``my_mission.toml``, a valid two-vehicle mission."""
+    """The README's ``my_mission.toml``, a valid two-vehicle mission."""
     path = tmp_path / "my_mission.toml"
     path.write_text(TOML)
     return str(path)
@@ -182,3 +158,27 @@ def test_no_traceback_in_a_real_process(mission_toml: str) -> None:
     assert proc.returncode == 2
     line = one_error_line(proc.stderr)
     assert "--seed" in line
+
+
+def test_another_toolkit_file_given_in_the_wrong_place_says_what_it_is(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A result or a sweep file given as a scenario, and a scenario or a sweep file given as a
+    result, are named for what they are (one line, exit 2), not for the fields they lack."""
+    from conftest import SCENARIOS
+
+    import crh_opt
+
+    result, sweep = tmp_path / "run.json", tmp_path / "sweep.jsonl"
+    assert cli(["simulate", str(SCENARIOS / "paper_fig3.json"), "--json", "--out",
+                str(result), "--no-progress"], capsys)[0] == 0
+    for seeds in ("0:1", "1:3"):  # one row (a JSON document), then three (JSONL)
+        assert cli(["sweep", "--family", "m2n1", "--seeds", seeds, "--out", str(sweep),
+                    "--workers", "0", "--no-progress"], capsys)[0] == 0
+        code, err = cli(["validate", str(sweep)], capsys)
+        assert code == 2 and "this is a sweep file (crh-opt sweep --out), not a scenario" in err
+    code, err = cli(["validate", str(result)], capsys)
+    assert code == 2 and "this is a mission result" in err and "not a scenario" in err
+    for path, what in ((sweep, "a sweep file"), (SCENARIOS / "paper_fig3.json", "a scenario")):
+        with pytest.raises(crh_opt.ResultError, match=f"this is {what}.*not a mission result"):
+            crh_opt.load_result(path)
+    assert crh_opt.load_result(result).scenario == "paper_fig3"

@@ -13,32 +13,16 @@ from typing import Any
 import numpy as np
 import pytest
 from conftest import make_doc, make_scenario, target, vehicle
+from helpers.fixed import FixedHeadings
 
 import crh_opt
-from crh_opt.capture import capture_probability
-from crh_opt.controller import Decision
 from crh_opt.errors import ScenarioError
-from crh_opt.objective import evaluate_positions
-from crh_opt.problem import target_arrays
-from crh_opt.result import result_from_dict
-from crh_opt.scenario import parse
-from crh_opt.simulator import run_mission
-from crh_opt.state import MissionState
-
-
-class FixedHeadings:
-    """A test policy: hold the given headings (duration inf); record when it was asked."""
-
-    name = "fixed"
-
-    def __init__(self, headings: list[float]) -> None:
-        self.headings = np.array(headings, dtype=float)
-        self.calls: list[MissionState] = []
-
-    def decide(self, state: MissionState) -> Decision:
-        """Record the state and return the fixed headings."""
-        self.calls.append(state)
-        return Decision(headings=self.headings.copy(), duration=math.inf)
+from crh_opt.model import parse
+from crh_opt.model.capture import capture_probability
+from crh_opt.objective import target_arrays
+from crh_opt.objective.expected import evaluate_positions
+from crh_opt.sim.result import result_from_dict
+from crh_opt.sim.simulator import run_mission
 
 
 def first_inside_by_stepping(sc: Any, headings: list[float], vehicle: int, target: int,
@@ -197,14 +181,14 @@ def test_objective_with_teams_of_three_matches_a_hand_computation() -> None:
     # The lead covers 10 (capture at the centre); then v3 is at |(10, 4) - (10, 0)| - 0 ... its
     # distance along its own straight line: d_h - V_h * lead_travel = sqrt(116) - 10.
     gap = math.hypot(10, 4) - 10.0
-    want = float(crh_opt.reward.reward(10.0, 50, 30, 0.5, 0.1)) * float(
+    want = float(crh_opt.model.reward(10.0, 50, 30, 0.5, 0.1)) * float(
         capture_probability(gap, 2, 1, 0, 2))
     assert value == pytest.approx(want, rel=1e-12)
     # b = 2 on the same mission uses v2, the nearest helper, as (8) does.
     pair = target_arrays(parse(three_vehicles()), np.arange(1), np.arange(3))
     gap2 = math.hypot(10, 1.5) - 10.0
     assert float(evaluate_positions(pos, sc.speeds, 0.0, pair)) == pytest.approx(
-        float(crh_opt.reward.reward(10.0, 50, 30, 0.5, 0.1))
+        float(crh_opt.model.reward(10.0, 50, 30, 0.5, 0.1))
         * float(capture_probability(gap2, 2, 1, 0, 2)), rel=1e-12)
 
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from crh_opt.capture import capture_probability, step_probability
-from crh_opt.reward import reward
+from crh_opt.model.capture import capture_probability, step_probability
+from crh_opt.model.reward import reward
 
 
 @pytest.mark.parametrize(

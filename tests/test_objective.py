@@ -10,10 +10,10 @@ from conftest import make_scenario, target, vehicle
 
 from crh_opt import expected_reward, expected_reward_terms
 from crh_opt.api import initial_state
-from crh_opt.formulations import Formulation
-from crh_opt.plugins import FORMULATIONS
-from crh_opt.problem import build_problem, planning_horizon
-from crh_opt.reward import reward
+from crh_opt.crh import FORMULATIONS
+from crh_opt.crh.formulations import Formulation, Scoring
+from crh_opt.crh.problem import build_problem, planning_horizon
+from crh_opt.model.reward import reward
 
 
 def test_j_known_answer_equal_speeds() -> None:
@@ -131,7 +131,7 @@ def test_boundary_timing_and_turn_cost() -> None:
     state = initial_state(sc)
     base = build_problem(sc, state, FORMULATIONS["paper"], 0.3)
     edge = build_problem(sc, state, FORMULATIONS["consistent"], 0.3)
-    turn = build_problem(sc, state, Formulation("t", "turn", turn_weight=3.0), 0.3)
+    turn = build_problem(sc, state, Formulation("t", "turn", scoring=Scoring(turn_weight=3.0)), 0.3)
     assert base is not None and edge is not None and turn is not None
     u = np.array([0.6, -0.3])
     (tb,), (te,) = base.terms(u), edge.terms(u)

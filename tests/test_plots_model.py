@@ -1,4 +1,6 @@
-"""Plots and animations of the mission-model features (`crh_opt.plotting`, `crh_opt.animation`).
+"""Plots and animations of the mission-model features.
+
+The modules: `crh_opt.render.plotting`, `crh_opt.render.animation`.
 
 Moving targets are drawn with their recorded tracks, vanished targets in grey, vehicles that
 join from where and when they join, captures by teams of b > 2 with lines to the team; a
@@ -15,33 +17,19 @@ import matplotlib
 import numpy as np
 import pytest
 from conftest import make_doc, target, vehicle
+from helpers.fixed import FixedHeadings
 from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from PIL import Image
 
-from crh_opt.animation import animation_frames, positions_at, save_animation
-from crh_opt.controller import Decision
-from crh_opt.plotting import VANISHED_COLOR, trajectory_figure
-from crh_opt.result import MissionResult
-from crh_opt.scenario import Scenario, parse
-from crh_opt.simulator import run_mission
-from crh_opt.state import MissionState
+from crh_opt.model import Scenario, parse
+from crh_opt.render.animation import animation_frames, positions_at, save_animation
+from crh_opt.render.plotting import TIME_GID, VANISHED_COLOR, time_step, trajectory_figure
+from crh_opt.sim.result import MissionResult
+from crh_opt.sim.simulator import run_mission
 
 matplotlib.use("Agg")
-
-
-class FixedHeadings:
-    """A test policy: hold the given headings for ever (the simulator stops at events)."""
-
-    name = "fixed"
-
-    def __init__(self, headings: list[float]) -> None:
-        self.headings = np.array(headings, dtype=float)
-
-    def decide(self, state: MissionState) -> Decision:
-        """Return the fixed headings, whatever the state."""
-        return Decision(headings=self.headings.copy(), duration=math.inf)
 
 
 def fly(doc: dict[str, Any], headings: list[float]) -> tuple[Scenario, MissionResult]:
@@ -168,6 +156,36 @@ def test_team_of_three_capture_is_marked() -> None:
     assert any("team of 3: v1, v2, v3" in text for text in annotations(fig))
 
 
+def test_a_moving_target_is_labelled_where_it_was_captured() -> None:
+    """A moving target caught head-on: a star where it was (its track's end), its label with
+    the capture there, and "(start)" where it appeared; not the capture caption at its start."""
+    sc, res = fly(head_on(), [0.0, 0.0])
+    assert [c.target for c in res.captures].count("t1") == 1
+    fig = trajectory_figure(sc, res)
+    star = line_xy(by_gid(fig, "captured-at:t1"))
+    assert star[0] == pytest.approx(line_xy(by_gid(fig, "track:t1"))[-1], abs=1e-12)
+    texts = {t.get_text(): t.xy for t in fig.axes[0].texts}
+    (label,) = [k for k in texts if k.startswith("t1 (R=") and "captured" in k]
+    assert np.asarray(texts[label]) == pytest.approx(star[0], abs=1e-12)
+    assert np.asarray(texts["t1 (start)"]).tolist() == [10.0, 0.0]
+    assert "moving target captured" in legend_texts(fig)
+
+
+def test_time_marks_are_where_the_vehicles_were_at_round_times() -> None:
+    """Each path carries dots at the multiples of a round interval (1, 2 or 5 times a power
+    of ten, about a tenth of the mission), each where the vehicle was then."""
+    assert [time_step(t) for t in (9.9, 42.0, 0.7, 130.0)] == [1.0, 5.0, 0.1, 20.0]
+    sc, res = fly(make_doc(targets=[target("t1", 10, 0)]), [0.0, math.pi / 2])
+    fig = trajectory_figure(sc, res)
+    marks = [line_xy(ln) for ln in fig.axes[0].get_lines() if ln.get_gid() == TIME_GID]
+    step = time_step(res.end_time)
+    times = np.arange(0.0, res.end_time + 1e-12, step)
+    for mark, (x0, y0), (dx, dy) in zip(marks, sc.vehicle_positions, ((1, 0), (0, 1)),
+                                         strict=True):
+        assert mark == pytest.approx(np.column_stack([x0 + dx * times, y0 + dy * times]))
+    assert {t.get_text() for t in fig.axes[0].texts} >= {f"{t:g}" for t in times}
+
+
 def test_plain_scenario_gets_none_of_the_new_artists() -> None:
     """Without moving, vanishing or b > 2 targets and joining vehicles nothing new is drawn:
     no artist with a gid, only the vehicles in the legend, the same line count as before
@@ -175,9 +193,11 @@ def test_plain_scenario_gets_none_of_the_new_artists() -> None:
     sc, res = fly(make_doc(targets=[target("t1", 10, 0), target("t2", 4, 6, appears_at=1.0)]),
                   [0.0, 0.0])
     fig = trajectory_figure(sc, res)
-    assert all(ln.get_gid() is None for ln in fig.axes[0].get_lines())
+    lines = fig.axes[0].get_lines()
+    assert all(ln.get_gid() in (None, TIME_GID) for ln in lines)
     assert legend_texts(fig) == ["vehicle v1", "vehicle v2"]
-    assert len(fig.axes[0].get_lines()) == 2 * 2 + 2
+    # A path, a start marker and the time marks per vehicle, a marker per target.
+    assert len(lines) == 3 * 2 + 2
     anim, _, _ = animation_frames(sc, res, frames=3)
     assert all(ln.get_gid() is None for ln in anim.axes[0].get_lines())
 

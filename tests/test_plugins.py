@@ -11,10 +11,12 @@ from pathlib import Path
 import pytest
 
 import crh_opt
-from crh_opt.bounding import compute_bound
 from crh_opt.cli import main
+from crh_opt.crh import FORMULATIONS, SOLVERS
 from crh_opt.errors import OptionError
-from crh_opt.plugins import BOUNDS, FORMULATIONS, POLICIES, SOLVERS, Registry
+from crh_opt.plugins import Registry
+from crh_opt.sim import POLICIES
+from crh_opt.workflow.bounding import BOUNDS, compute_bound
 
 EXAMPLE = Path(__file__).parent / "plugin_example"
 FIG4 = str(Path(__file__).parents[1] / "scenarios" / "paper_fig4.json")

@@ -9,52 +9,23 @@ results on missions without these features are the committed code's, to the last
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 import pytest
 from conftest import SCENARIOS, make_doc, target, vehicle
+from helpers.policies import Recorder
 
 import crh_opt
-from crh_opt.controller import Decision
-from crh_opt.families import get_family
-from crh_opt.result import MissionResult
-from crh_opt.scenario import Scenario, parse
-from crh_opt.simulator import run_mission
-from crh_opt.state import MissionState
+from crh_opt.model import Scenario, parse
+from crh_opt.sim import Decision
+from crh_opt.sim.result import MissionResult
+from crh_opt.sim.simulator import run_mission
+from crh_opt.workflow.families import get_family
 from policies.assignment import AssignmentPolicy
 from policies.routing import RoutingPolicy
+from policies.routing.teams import team_of_b
 
 POLICIES = {"assignment": AssignmentPolicy, "routing": RoutingPolicy}
-
-
-class Recorder:
-    """Wraps a baseline policy: records every decision and every plan it makes (its ``_plan``
-    calls: the time and the (alive, active) masks of the state)."""
-
-    def __init__(self, policy: Any) -> None:
-        self.policy = policy
-        self.name = policy.name
-        self.decisions: list[tuple[float, Decision]] = []
-        self.plans: list[MissionState] = []
-        inner = policy._plan
-
-        def plan(state: MissionState, *args: Any, **kwargs: Any) -> Any:
-            self.plans.append(state)
-            return inner(state, *args, **kwargs)
-
-        policy._plan = plan
-
-    def decide(self, state: MissionState) -> Decision:
-        """The wrapped policy's decision, recorded."""
-        d = self.policy.decide(state)
-        self.decisions.append((float(state.time), d))
-        return d
-
-    @property
-    def plan_times(self) -> list[float]:
-        """When a plan was made."""
-        return [float(s.time) for s in self.plans]
 
 
 def fly(sc: Scenario, name: str) -> tuple[MissionResult, Recorder]:
@@ -65,7 +36,7 @@ def fly(sc: Scenario, name: str) -> tuple[MissionResult, Recorder]:
 
 def planned_targets(name: str, decision: Decision) -> set[str]:
     """The targets a decision's plan sends vehicles to (goals, or the routes of a new plan)."""
-    info = decision.result.info if decision.result is not None else {}
+    info = decision.stats.info
     if name == "assignment":
         return set(info.get("goals", {}).values())
     return {t for route in info.get("routes", []) for t in route}
@@ -139,7 +110,7 @@ def test_joining_vehicle_is_used(name: str) -> None:
     assert res.joins == {"v2": 3.0}
     assert 3.0 in rec.plan_times and rec.plans[rec.plan_times.index(3.0)].alive[1]
     first = next(d for t, d in rec.decisions if t == 3.0)
-    info = first.result.info
+    info = first.stats.info
     assert "v2" in (info["goals"] if name == "assignment"
                     else [v for team in info["teams"] for v in team])
     assert len(res.captures) == 2
@@ -202,7 +173,7 @@ def test_mixed_team_sizes(name: str) -> None:
     assert all(c.probability == 1.0 for c in res.captures)
     assert [len(c.team) for c in res.captures if c.target == "t1"] == [3]
     if name == "routing":
-        teams = rec.decisions[0][1].result.info["teams"]
+        teams = rec.decisions[0][1].stats.info["teams"]
         assert all(len(t) >= 3 for t in teams)
 
 
@@ -229,11 +200,12 @@ def test_routing_team_data_counts_b_members() -> None:
     pol = RoutingPolicy(sc)
     d = np.hypot(*(sc.vehicle_positions - [10.0, 0.0]).T)
     edge = np.maximum(d - 0.1, 0.0)
-    conv, p = pol._team_of_b((0, 1, 2), 0, d, edge, np.ones(3))
+    margin = pol.options.margin
+    conv, p = team_of_b(pol.arrays, (0, 1, 2), 0, d, edge, np.ones(3), margin)
     # v1 leads (edge 9.9); v3 is the last helper ready: sqrt(136) - 1.5 (margin 0.25 of 2).
     assert conv == pytest.approx(max(9.9, math.hypot(10, 6) - 1.5))
     assert p == 1.0
-    conv2, p2 = pol._team_of_b((0, 1), 0, d[:2], edge[:2], np.ones(2))
+    conv2, p2 = team_of_b(pol.arrays, (0, 1), 0, d[:2], edge[:2], np.ones(2), margin)
     assert conv2 == pytest.approx(9.9) and p2 == 0.25
 
 

@@ -18,9 +18,10 @@ import pytest
 from conftest import SCENARIOS, CliRun, make_doc, make_scenario, target, vehicle
 
 import crh_opt
-from crh_opt.commands.common import is_interrupt
-from crh_opt.controller import CRHController
-from crh_opt.result import MissionResult, result_from_dict
+from crh_opt.cli.common import is_interrupt
+from crh_opt.crh.controller import CRHController
+from crh_opt.sim import RunControl
+from crh_opt.sim.result import MissionResult, result_from_dict
 
 Cli = Callable[..., CliRun]
 FIG3 = str(SCENARIOS / "paper_fig3.json")
@@ -179,10 +180,11 @@ def test_simulate_ctrl_c_inside_a_compiled_kernel(cli: Cli, tiny: list[str], tmp
 
 
 def test_api_on_step_reports_progress_and_can_interrupt(tiny: list[str]) -> None:
-    """`crh_opt.simulate(on_step=...)` calls the hook after every step with the mission time
-    reached and the step count; a hook raising KeyboardInterrupt ends the mission there."""
+    """`crh_opt.simulate(control=RunControl(on_step=...))` calls the hook after every step with
+    the mission time reached and the step count; a hook raising KeyboardInterrupt ends the
+    mission there."""
     seen: list[tuple[float, int]] = []
-    full = crh_opt.simulate(tiny[0], on_step=lambda t, k: seen.append((t, k)))
+    full = crh_opt.simulate(tiny[0], control=RunControl(on_step=lambda t, k: seen.append((t, k))))
     assert [k for _, k in seen] == list(range(1, len(full.steps) + 1))
     assert [t for t, _ in seen] == sorted(t for t, _ in seen) and seen[-1][0] == full.end_time
 
@@ -190,7 +192,7 @@ def test_api_on_step_reports_progress_and_can_interrupt(tiny: list[str]) -> None
         if k == 2:
             raise KeyboardInterrupt
 
-    part = crh_opt.simulate(tiny[0], on_step=hook)
+    part = crh_opt.simulate(tiny[0], control=RunControl(on_step=hook))
     assert part.end_reason == "interrupted"
     assert [s.headings for s in part.steps] == [s.headings for s in full.steps[:2]]
     assert part.end_time == seen[1][0] and len(part.times) == len(part.positions) == 3
@@ -215,7 +217,7 @@ class _Stop:
 
 
 def _crh(sc: Any) -> CRHController:
-    from crh_opt.solving import make_solver
+    from crh_opt.crh.solving import make_solver
 
     return CRHController(sc, make_solver("grid", {"resolution": 12}))
 
@@ -235,10 +237,10 @@ def _assert_consistent(res: MissionResult) -> None:
 def test_run_mission_interrupted_between_steps_is_consistent() -> None:
     """Interrupted by the policy at step 4: 3 steps, one trajectory row per step plus the
     start, times and positions of equal length, ending at end_time, and it round-trips."""
-    from crh_opt.simulator import run_mission
+    from crh_opt.sim.simulator import run_mission
 
     sc = make_scenario(targets=[target("t1", 10, 0), target("t2", 5, 8), target("t3", 12, 9)])
-    res = run_mission(sc, _Stop(_crh(sc), 3), max_steps=100)
+    res = run_mission(sc, _Stop(_crh(sc), 3), control=RunControl(max_steps=100))
     _assert_consistent(res)
     assert len(res.steps) == 3 and len(res.times) == 4 and res.times[-1] == res.end_time
 
@@ -246,7 +248,7 @@ def test_run_mission_interrupted_between_steps_is_consistent() -> None:
 def test_run_mission_interrupted_mid_row_is_trimmed(monkeypatch: pytest.MonkeyPatch) -> None:
     """Interrupted inside a step, after the row's time is appended and before its positions:
     the half-written row is dropped, so times and positions still have equal length."""
-    from crh_opt import simulator
+    from crh_opt.sim import simulator
 
     original = simulator._Mission._record_row
     calls: list[int] = []
@@ -260,7 +262,8 @@ def test_run_mission_interrupted_mid_row_is_trimmed(monkeypatch: pytest.MonkeyPa
 
     monkeypatch.setattr(simulator._Mission, "_record_row", record_row)
     sc = make_scenario(targets=[target("t1", 10, 0), target("t2", 5, 8), target("t3", 12, 9)])
-    res = simulator.run_mission(sc, _crh(sc), rng=np.random.default_rng(0), max_steps=100)
+    control = RunControl(max_steps=100)
+    res = simulator.run_mission(sc, _crh(sc), rng=np.random.default_rng(0), control=control)
     _assert_consistent(res)
     assert len(res.times) == 2 and len(res.steps) == 1
 
@@ -321,9 +324,9 @@ def test_finished_table_is_not_marked(cli: Cli, tiny: list[str], tmp_path: Path)
 def interrupt_method(monkeypatch: pytest.MonkeyPatch, method: str, compiled: bool) -> None:
     """Make `crh-opt bound` see Ctrl-C when it starts ``method`` (as a numba kernel would
     report it when ``compiled``)."""
-    from crh_opt.commands import bound
+    from crh_opt.workflow import bounding
 
-    original = bound.compute_bound
+    original = bounding.compute_bound
 
     def compute(sc: Any, name: str, *args: Any) -> Any:
         if name == method:
@@ -335,7 +338,7 @@ def interrupt_method(monkeypatch: pytest.MonkeyPatch, method: str, compiled: boo
                 raise SystemError("returned a result with an exception set") from exc
         return original(sc, name, *args)
 
-    monkeypatch.setattr(bound, "compute_bound", compute)
+    monkeypatch.setattr(bounding, "compute_bound", compute)
 
 
 @pytest.mark.parametrize("compiled", [False, True])

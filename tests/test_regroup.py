@@ -1,23 +1,25 @@
-"""Regrouping (`crh_opt.regroup`): the search over which vehicles form the teams."""
+"""Regrouping (`crh_opt.team.regroup`): the search over which vehicles form the teams."""
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import numpy as np
 import pytest
+from helpers.teams import family_arrays, random_arrays
 
 import crh_opt
 from crh_opt.api import initial_state, make_policy
+from crh_opt.crh.formulations import get_formulation
 from crh_opt.errors import OptionError
-from crh_opt.formulations import get_formulation
-from crh_opt.problem import target_arrays
-from crh_opt.regroup import regroup
-from crh_opt.reward import reward
-from crh_opt.scenario import parse
-from crh_opt.teamplan import TeamArrays, form_teams, plan_routes, plan_value, team_arrays
-from tests.test_teamplan import family_arrays, random_arrays
+from crh_opt.model import parse
+from crh_opt.model.reward import reward
+from crh_opt.objective import target_arrays
+from crh_opt.team.arrays import TeamArrays, team_arrays
+from crh_opt.team.config import TeamConfig
+from crh_opt.team.grouping import form_teams
+from crh_opt.team.plan import plan_routes, plan_value
+from crh_opt.team.regroup import regroup
 
 # Two vehicles high up and two low down, each high one beside a low one: grouping by distance
 # pairs each high vehicle with the low one beside it (80 apart, against 100 between the two
@@ -45,7 +47,12 @@ def _cross_scenario() -> Any:
 
 
 def _plan(a: TeamArrays, teams: np.ndarray) -> Any:
-    return plan_routes(a, teams, None, restarts=0, cold_restarts=0)
+    return plan_routes(a, teams, None, TeamConfig(restarts=0, cold_restarts=0))
+
+
+def _budget(evaluations: int, restarts: int = 0) -> TeamConfig:
+    """The grouping search with ``evaluations`` candidates, pairs, no last whole-plan rounds."""
+    return TeamConfig(size=2, regroup=evaluations, restarts=restarts)
 
 
 def test_regroup_pairs_the_vehicles_that_share_a_target() -> None:
@@ -54,7 +61,7 @@ def test_regroup_pairs_the_vehicles_that_share_a_target() -> None:
     teams = form_teams(a.positions, a.speeds, 2)
     assert teams.tolist() == [[0, 1], [2, 3]]
     start = _plan(a, teams)
-    out = regroup(a, start, team_size=2, evaluations=50)
+    out = regroup(a, start, _budget(50))
     assert sorted(map(sorted, out.teams.tolist())) == [[0, 2], [1, 3]]
     best = _plan(a, np.array([[0, 2], [1, 3]]))
     assert out.value == pytest.approx(best.value, rel=1e-12)
@@ -80,7 +87,7 @@ def test_regroup_never_worse_and_value_consistent(sizes: list[int]) -> None:
             teams[k, :s] = np.sort(perm[start:start + s])
             start += s
         plan = _plan(a, teams)
-        out = regroup(a, plan, team_size=2, evaluations=100, restarts=4)
+        out = regroup(a, plan, _budget(100, restarts=4))
         assert out.value >= plan.value - 1e-12 * abs(plan.value)
         assert out.value == pytest.approx(plan_value(a, out.teams, out.routes), rel=1e-10)
         members = sorted(int(i) for i in out.teams.ravel() if i >= 0)
@@ -98,7 +105,7 @@ def test_regroup_moves_a_spare_to_the_team_that_needs_it() -> None:
         deadline=np.full(3, 10.0), beta=np.full(3, 0.3), mission_time=200.0)
     teams = np.array([[0, 1, 2], [3, 4, -1]])
     plan = _plan(a, teams)
-    out = regroup(a, plan, team_size=2, evaluations=50)
+    out = regroup(a, plan, _budget(50))
     rows = [sorted(int(i) for i in r if i >= 0) for r in out.teams]
     assert [0, 1] in rows and [2, 3, 4] in rows
     assert out.value > plan.value
@@ -108,24 +115,24 @@ def test_regroup_zero_budget_one_team_and_bad_arguments() -> None:
     """No budget or a single team: the plan as given; negative budgets are refused."""
     a = family_arrays("m4n16", 0)
     plan = _plan(a, form_teams(a.positions, a.speeds, 2))
-    assert regroup(a, plan, team_size=2, evaluations=0) is plan
+    assert regroup(a, plan, _budget(0)) is plan
     one = _plan(a, np.array([[0, 1, 2, 3]]))
-    assert regroup(a, one, team_size=2, evaluations=10) is one
-    with pytest.raises(ValueError, match="evaluations"):
-        regroup(a, plan, team_size=2, evaluations=-1)
+    assert regroup(a, one, _budget(10)) is one
+    with pytest.raises(ValueError, match="regroup must be >= 0"):
+        regroup(a, plan, _budget(-1))
     with pytest.raises(ValueError, match="neighbours"):
-        regroup(a, plan, team_size=2, evaluations=10, neighbours=0)
+        regroup(a, plan, _budget(10), neighbours=0)
 
 
 def test_regroup_is_deterministic_and_bounded_by_its_budget() -> None:
     """The same input gives the same plan; a budget of one candidate changes at most one move."""
     a = family_arrays("m10n50", 2)
     plan = _plan(a, form_teams(a.positions, a.speeds, 2))
-    one = regroup(a, plan, team_size=2, evaluations=200)
-    two = regroup(a, plan, team_size=2, evaluations=200)
+    one = regroup(a, plan, _budget(200))
+    two = regroup(a, plan, _budget(200))
     assert np.array_equal(one.teams, two.teams) and np.array_equal(one.routes, two.routes)
     assert one.value == two.value and one.value > plan.value
-    single = regroup(a, plan, team_size=2, evaluations=1)
+    single = regroup(a, plan, _budget(1))
     moved = sum(not np.array_equal(x, y) for x, y in zip(single.teams, plan.teams, strict=True))
     assert moved in (0, 2)
 
@@ -133,7 +140,8 @@ def test_regroup_is_deterministic_and_bounded_by_its_budget() -> None:
 def test_team_formulation_takes_the_better_grouping() -> None:
     """End to end: the team formulation's mission on the cross scenario flies the better pairs."""
     sc = _cross_scenario()
-    assert get_formulation("team").team_regroup > 0
+    team = get_formulation("team").team
+    assert team is not None and team.regroup > 0
     with_search = crh_opt.simulate(sc, formulation="team")
     without = crh_opt.simulate(sc, formulation="team:team_regroup=0")
     assert with_search.total_reward > 1.1 * without.total_reward
@@ -143,8 +151,10 @@ def test_team_formulation_takes_the_better_grouping() -> None:
 
 
 def test_negative_regroup_budget_is_refused() -> None:
-    with pytest.raises(OptionError, match="team_regroup must be >= 0"):
-        dataclasses.replace(get_formulation("team"), team_regroup=-1)
+    with pytest.raises(OptionError, match="regroup must be >= 0"):
+        get_formulation("team:team_regroup=-1")
+    with pytest.raises(OptionError, match="regroup must be >= 0"):
+        TeamConfig(regroup=-1)
 
 
 def test_routing_baseline_can_fly_the_searched_grouping() -> None:
@@ -155,7 +165,6 @@ def test_routing_baseline_can_fly_the_searched_grouping() -> None:
     assert searched.total_reward > 1.1 * plain.total_reward
     policy = make_policy(sc, "routing:grouping=search", np.random.default_rng(0))
     decision = policy.decide(initial_state(sc))
-    assert decision.result is not None
-    assert sorted(map(sorted, decision.result.info["teams"])) == [["v0", "v2"], ["v1", "v3"]]
+    assert sorted(map(sorted, decision.stats.info["teams"])) == [["v0", "v2"], ["v1", "v3"]]
     with pytest.raises(OptionError, match="grouping must be 'distance' or 'search'"):
         crh_opt.simulate(sc, policy="routing:grouping=nearest")

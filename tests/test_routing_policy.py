@@ -2,75 +2,60 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 from conftest import make_scenario, target, vehicle
+from helpers.policies import Convoy, run
 
-from crh_opt.controller import Decision
-from crh_opt.families import get_family
-from crh_opt.result import MissionResult
-from crh_opt.scenario import Scenario
-from crh_opt.simulator import _Mission, run_mission
-from crh_opt.solving import SolveResult
-from crh_opt.state import MissionState
+from crh_opt.errors import OptionError
+from crh_opt.model import Scenario
+from crh_opt.sim import RunControl, RunLabel
+from crh_opt.sim.result import MissionResult
+from crh_opt.sim.simulator import _Mission, run_mission
+from crh_opt.workflow.families import get_family
 from policies.assignment import AssignmentPolicy
-from policies.routing import RoutingPolicy
+from policies.routing import RoutingOptions, RoutingPolicy
 
 
-def _run(sc: Scenario, policy: object | None = None) -> MissionResult:
-    return run_mission(sc, policy or RoutingPolicy(sc), sample=False)  # type: ignore[arg-type]
+def _run(sc: Scenario) -> MissionResult:
+    return run(sc, RoutingPolicy(sc))
 
 
-class _Convoy:
-    """Trivial baseline: every vehicle heads for the target nearest to the first alive one."""
-
-    name = "convoy"
-
-    def __init__(self, scenario: Scenario) -> None:
-        self.y = scenario.target_positions
-
-    def decide(self, state: MissionState) -> Decision:
-        headings = np.array(state.headings, dtype=float)
-        alive, active = np.flatnonzero(state.alive), np.flatnonzero(state.active)
-        if alive.size and active.size:
-            lead = state.positions[alive[0]]
-            j = active[int(np.argmin(np.hypot(*(self.y[active] - lead).T)))]
-            for i in alive:
-                delta = self.y[j] - state.positions[i]
-                if np.any(delta != 0.0):
-                    headings[i] = math.atan2(delta[1], delta[0])
-        return Decision(headings=headings, duration=math.inf)
+def _result_bytes(sc: Scenario, max_steps: int) -> str:
+    return run_mission(sc, RoutingPolicy(sc), rng=np.random.default_rng(0), sample=False,
+                       label=RunLabel(solver={"name": "routing"}, formulation="-", seed=0),
+                       control=RunControl(max_steps=max_steps)).to_json(timing=False)
 
 
-def test_same_mission_same_bytes() -> None:
-    """Two runs of one m10n50 mission give byte-identical results (work limits, no wall time)."""
-    sc = get_family("m10n50").generate(0)
-    docs = [
-        run_mission(sc, RoutingPolicy(sc), rng=np.random.default_rng(0), sample=False,
-                    solver_info={"name": "routing"}, formulation="-", seed=0
-                    ).to_json(timing=False)
-        for _ in range(2)
-    ]
+@pytest.mark.parametrize(("family", "max_steps"), [
+    # The first plan of 50 targets (descent and guided local search from scratch), then
+    # warm-started re-plans at captures.
+    ("m10n50", 12),
+    # A whole mission with appearances and failures: explored re-plans and regrouped teams.
+    ("m4n16-emerging-failures", 100_000),
+])
+def test_same_mission_same_bytes(family: str, max_steps: int) -> None:
+    """Two runs of one mission give byte-identical results (work limits, no wall time)."""
+    sc = get_family(family).generate(0)
+    docs = [_result_bytes(sc, max_steps) for _ in range(2)]
     assert docs[0] == docs[1]
     assert '"captures": []' not in docs[0]
 
 
 def test_result_carries_the_plan() -> None:
-    """The first decision's result: exact plan score, work, teams and routes by id."""
+    """The first decision's stats: exact plan score, work, teams and routes by id."""
     sc = get_family("m4n16").generate(1)
     policy = RoutingPolicy(sc)
     decision = policy.decide(_Mission(sc, None).state())
-    res = decision.result
-    assert isinstance(res, SolveResult) and res.ok and res.solver == "routing"
-    assert res.objective > 0.0 and res.evaluations > 0
+    res = decision.stats
+    assert decision.status == "ok" and res.solver == "routing"
+    assert res.objective is not None and res.objective > 0.0 and res.evaluations > 0
     teams, routes = res.info["teams"], res.info["routes"]
     assert sorted(v for t in teams for v in t) == list(sc.vehicle_ids)
     assert all(len(t) == 2 for t in teams) and len(routes) == len(teams)
     visited = [j for r in routes for j in r]
     assert len(visited) == len(set(visited)) and set(visited) <= set(sc.target_ids)
-    assert res.info["options"]["solution_limit"] == policy.solution_limit
+    assert res.info["options"] == policy.options.as_info()
     assert res.info["ortools_status"]
 
 
@@ -81,8 +66,7 @@ def test_odd_vehicle_joins_a_team() -> None:
                   vehicle("v4", 30, 1), vehicle("v5", 31, 3)],
         targets=[target("a", 5, 5), target("b", 25, 5)],
     )
-    res = RoutingPolicy(sc).decide(_Mission(sc, None).state()).result
-    assert res is not None
+    res = RoutingPolicy(sc).decide(_Mission(sc, None).state()).stats
     assert sorted(res.info["teams"]) == [["v1", "v2"], ["v3", "v4", "v5"]]
 
 
@@ -146,30 +130,38 @@ def test_single_target() -> None:
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_beats_a_trivial_baseline_on_m4n16(seed: int) -> None:
-    """On m4n16 missions it collects at least what the all-to-one convoy collects."""
+def test_delivers_its_first_plan_on_m4n16(seed: int) -> None:
+    """On m4n16 every capture is made by a converged pair (p_max of the pair), and the mission
+    collects at least the first plan's exact score: a re-plan keeps the previous plan unless it
+    finds a better one, and the flights converge as the plan assumes. It also collects more
+    than twice what the all-to-one convoy collects."""
     sc = get_family("m4n16").generate(seed)
-    ours = _run(sc).total_reward
-    assert ours >= _run(sc, _Convoy(sc)).total_reward
-    assert ours > 0.0
+    planned = RoutingPolicy(sc).decide(_Mission(sc, None).state()).stats.objective
+    res = _run(sc)
+    table, vid, tid = sc.capture_table, sc.vehicle_ids, sc.target_ids
+    for c in res.captures:
+        assert c.helper is not None
+        p_max = table.p_max[tid.index(c.target), vid.index(c.lead), vid.index(c.helper)]
+        assert c.probability == p_max, c
+    assert planned is not None and res.total_reward >= planned
+    assert res.total_reward > 2.0 * run(sc, Convoy(sc)).total_reward
 
 
-def test_close_to_assignment_on_m2n4() -> None:
-    """On m2n4 (where the assignment baseline plans exactly) it gets at least 95% of it."""
-    ours = theirs = 0.0
-    for seed in range(4):
-        sc = get_family("m2n4").generate(seed)
-        ours += _run(sc).total_reward
-        theirs += _run(sc, AssignmentPolicy(sc)).total_reward
-    assert ours >= 0.95 * theirs
+@pytest.mark.parametrize("seed", range(4))
+def test_at_least_the_assignment_baseline_on_m2n4(seed: int) -> None:
+    """On each m2n4 mission, where the assignment baseline plans exactly on the step model, it
+    collects at least as much (to rounding)."""
+    sc = get_family("m2n4").generate(seed)
+    theirs = run(sc, AssignmentPolicy(sc)).total_reward
+    assert _run(sc).total_reward >= theirs * (1.0 - 1e-12)
 
 
 def test_rejects_bad_options() -> None:
-    """Nonsense options fail at construction, not mid-mission."""
-    sc = make_scenario()
-    with pytest.raises(ValueError):
-        RoutingPolicy(sc, team_size=1)
-    with pytest.raises(ValueError):
-        RoutingPolicy(sc, solution_limit=0)
-    with pytest.raises(ValueError):
-        RoutingPolicy(sc, first_solution="NO_SUCH_STRATEGY")
+    """Nonsense options fail when the options are built, naming the policy and the option."""
+    for bad, word in [({"team_size": 1}, "team_size"), ({"solution_limit": 0}, "solution_limit"),
+                      ({"first_solution": "NO_SUCH_STRATEGY"}, "first_solution"),
+                      ({"variants": ()}, "variants"), ({"margin": 1.0}, "margin"),
+                      ({"grouping": "random"}, "grouping")]:
+        with pytest.raises(OptionError, match=f"policy routing: .*{word}"):
+            RoutingOptions(**bad)
+    assert RoutingOptions(variants="0.5/2").variants == (0.5, 2.0)  # type: ignore[arg-type]

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 from conftest import SCENARIOS, make_doc
+from helpers.mutations import BAD, set_field
 
 from crh_opt import ScenarioError, load_scenario, parse
 
@@ -47,59 +48,6 @@ def test_scenario_is_immutable() -> None:
         sc.capture_table.p_max[0, 0, 1] = 0.0
 
 
-BAD: list[tuple[str, Any, str, str]] = [
-    # (path into the doc, new value, field named in the error, words in the error)
-    ("format", "crh-scenario/9", "format", "unknown format"),
-    ("mission_time", -1.0, "mission_time", "> 0"),
-    ("mission_time", "60", "mission_time", "must be a number"),
-    ("mission_time", True, "mission_time", "must be a number"),
-    ("vehicles", [], "vehicles", "at least one"),
-    ("vehicles", {}, "vehicles", "must be a list"),
-    ("vehicles.0.speed", -1.0, "vehicles[0].speed", "> 0"),
-    ("vehicles.0.speed", 0.0, "vehicles[0].speed", "> 0"),
-    ("vehicles.1.id", "v1", "vehicles[1].id", "duplicate id"),
-    ("vehicles.0.position", [1.0], "vehicles[0].position", "[x, y]"),
-    ("vehicles.0.position", [1.0, None], "vehicles[0].position[1]", "must be a number"),
-    ("vehicles.0.fails_at", -2.0, "vehicles[0].fails_at", ">= 0"),
-    ("vehicles.0.colour", "red", "vehicles[0]", "unknown field 'colour'"),
-    ("targets.0.alpha", 0.0, "targets[0].alpha", "> 0"),
-    ("targets.0.alpha", 1.5, "targets[0].alpha", "<= 1"),
-    ("targets.0.beta", 0.0, "targets[0].beta", "> 0"),
-    ("targets.0.size", -0.1, "targets[0].size", "> 0"),
-    ("targets.0.deadline", 0.0, "targets[0].deadline", "> 0"),
-    ("targets.0.reward", 0.0, "targets[0].reward", "> 0"),
-    ("targets.0.appears_at", -1.0, "targets[0].appears_at", ">= 0"),
-    ("targets.0.apears_at", 3.0, "targets[0]", "unknown field 'apears_at'"),
-    ("targets.0.capture", {"p_max": 2.0}, "targets[0].capture.p_max", "<= 1"),
-    (
-        "targets.0.capture",
-        {"p_min": 0.5, "p_max": 0.4},
-        "targets[0].capture.p_min",
-        "exceeds p_max",
-    ),
-    ("targets.0.capture", {"p_max": 0.4, "d_star": 1.0}, "targets[0].capture", "resolved p_min"),
-    ("capture.p_min", 1.5, "capture.p_min", "<= 1"),
-    ("capture.d_star", -1.0, "capture.d_star", ">= 0"),
-    ("capture.decay", 0.0, "capture.decay", "> 0"),
-    (
-        "capture.pairs",
-        [{"vehicles": ["v1", "v9"]}],
-        "capture.pairs[0].vehicles[1]",
-        "unknown vehicle",
-    ),
-    ("capture.pairs", [{"vehicles": ["v1", "v1"]}], "capture.pairs[0].vehicles", "twice"),
-    (
-        "capture.pairs",
-        [{"vehicles": ["v1", "v2"]}, {"vehicles": ["v2", "v1"]}],
-        "capture.pairs[1].vehicles",
-        "already given",
-    ),
-    ("controller.commit_range", -0.3, "controller.commit_range", ">= 0"),
-    ("controller.formulation", "nope", "controller.formulation", "unknown formulation"),
-    ("extra", 1, "(top level)", "unknown field 'extra'"),
-]
-
-
 @pytest.mark.parametrize(
     ("where", "value", "field", "words"), BAD, ids=[f"{b[0]}={b[1]!r}"[:40] for b in BAD]
 )
@@ -107,7 +55,7 @@ def test_bad_field_is_named(where: str, value: Any, field: str, words: str) -> N
     """Each malformed field raises ScenarioError naming the field path and the problem."""
     doc = make_doc()
     doc["capture"]["p_min"] = 0.5  # so that a target's p_max of 0.4 conflicts after merging
-    _set(doc, where, value)
+    set_field(doc, where, value)
     with pytest.raises(ScenarioError) as err:
         parse(doc)
     assert err.value.field == field
@@ -148,18 +96,6 @@ def test_capture_table_shape() -> None:
     assert np.all(sc.capture_table.d_star == 2.0)
 
 
-def _set(doc: Any, where: str, value: Any) -> None:
-    keys = where.split(".")
-    node = doc
-    for key in keys[:-1]:
-        node = node[int(key)] if key.isdigit() else node.setdefault(key, {})
-    last = keys[-1]
-    if last.isdigit():
-        node[int(last)] = value
-    else:
-        node[last] = value
-
-
 def _to_toml(doc: dict[str, Any]) -> str:
     """A minimal TOML writer for scenario documents (the test's own, to check the reader)."""
 
@@ -187,3 +123,43 @@ def _to_toml(doc: dict[str, Any]) -> str:
             for k, v in item.items():
                 lines.append(f"{k} = {val(v)}")
     return "\n".join(lines) + "\n"
+
+
+def test_unknown_formulation_is_checked_where_formulations_live(tmp_path: Path, cli: Any) -> None:
+    """The model parses any formulation name; running or validating the scenario refuses an
+    unknown one with one line naming ``controller.formulation``."""
+    from conftest import assert_clean_error
+
+    import crh_opt
+
+    doc = make_doc()
+    doc["controller"] = {"formulation": "nope"}
+    sc = parse(doc)
+    assert sc.controller.formulation == "nope"
+    with pytest.raises(ScenarioError) as err:
+        crh_opt.simulate(sc)
+    assert err.value.field == "controller.formulation"
+    assert "unknown formulation 'nope'" in err.value.problem
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(doc))
+    assert_clean_error(cli("validate", str(path)), str(path), "controller.formulation",
+                       "unknown formulation 'nope'")
+    assert crh_opt.simulate(sc, formulation="consistent").total_reward >= 0.0
+
+
+def test_shipped_scenario_loads_with_every_entry_point_hidden() -> None:
+    """The mission model needs no plugin registry: with no entry point visible (as in a copy
+    without its package metadata), a shipped scenario still loads."""
+    import subprocess
+    import sys
+
+    code = ("import importlib.metadata as md\n"
+            "md.entry_points = lambda **kw: md.EntryPoints(())\n"
+            "import crh_opt\n"
+            f"sc = crh_opt.load_scenario({str(SCENARIOS / 'paper_fig3.json')!r})\n"
+            "from crh_opt.crh import FORMULATIONS\n"
+            "print(sc.name, len(FORMULATIONS))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["paper_fig3", "0"]  # loaded, and truly no entry point seen

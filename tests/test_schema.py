@@ -1,6 +1,6 @@
 """JSON Schemas of the file formats (`crh_opt.schemas`, ``crh-opt schema NAME``).
 
-The scenario schema must agree with the reader (`crh_opt.scenario.parse`): every shipped
+The scenario schema must agree with the reader (`crh_opt.model.scenario.parse`): every shipped
 scenario validates, and the invalid inputs the other tests use (the ``BAD`` table of
 test_scenario.py, the misspellings of test_input_errors.py, and the mutation kinds of
 test_fuzz.py, enumerated here without hypothesis) are refused by both, except the kinds a JSON
@@ -35,16 +35,24 @@ from conftest import (
     target,
     vehicle,
 )
+from helpers.mutations import (
+    BAD,
+    BASES,
+    OUT_OF_RANGE,
+    REQUIRED,
+    TOML,
+    WRONG_TYPES,
+    numeric_slots,
+    objects_of,
+    set_field,
+)
 from jsonschema import Draft202012Validator
-from test_fuzz import BASES, OUT_OF_RANGE, REQUIRED, WRONG_TYPES, _numeric_slots, _objects
-from test_input_errors import TOML
-from test_scenario import BAD, _set
 
 from crh_opt import ScenarioError, parse, simulate
-from crh_opt.controller import Decision
+from crh_opt.model.state import MissionState
 from crh_opt.schemas import NAMES, load_schema, schema_text
-from crh_opt.simulator import run_mission
-from crh_opt.state import MissionState
+from crh_opt.sim import Decision
+from crh_opt.sim.simulator import run_mission
 
 Cli = Callable[..., CliRun]
 FIG3 = str(SCENARIOS / "paper_fig3.json")
@@ -63,7 +71,6 @@ NOT_EXPRESSIBLE: dict[tuple[str, str], str] = {
                                                        "of the scenario",
     ("capture.pairs", "[{'vehicles': ['v1', 'v2']}, {'vehicles': ['v2', 'v1']}]"):
         "cross-item: each unordered pair at most once",
-    ("controller.formulation", "'nope'"): "registry: formulations are plugins, not a fixed enum",
 }
 # Mutation kinds of test_fuzz.malformed that no schema can catch, and why.
 FUZZ_KINDS_NOT_EXPRESSIBLE = {
@@ -176,7 +183,7 @@ def test_bad_fields_of_test_scenario_are_refused(where: str, value: Any,
     """Every BAD entry the reader refuses field by field is refused by the schema too."""
     doc = make_doc()
     doc["capture"]["p_min"] = 0.5  # as test_bad_field_is_named sets it
-    _set(doc, where, value)
+    set_field(doc, where, value)
     assert not accepted(doc)
     assert errors(validators["scenario"], doc), f"schema accepts {where} = {value!r}"
 
@@ -221,7 +228,7 @@ def test_edge_cases_agree_with_the_reader(where: str, value: Any,
                                           validators: dict[str, Draft202012Validator]) -> None:
     """At the boundaries of each rule the schema and the reader agree."""
     doc = make_doc()
-    _set(doc, where, value)
+    set_field(doc, where, value)
     doc = json.loads(json.dumps(doc))  # as decoded from a file (tuples become lists)
     assert accepted(doc) == (not errors(validators["scenario"], doc)), errors(
         validators["scenario"], doc)
@@ -251,13 +258,13 @@ def fuzz_mutations(kind: str) -> Iterator[tuple[str, dict[str, Any]]]:
             return copy.deepcopy(base)
 
         if kind in ("delete", "unknown"):
-            for k, (obj, role) in enumerate(_objects(base)):
+            for k, (obj, role) in enumerate(objects_of(base)):
                 if role and obj not in base[f"{role}s"][:1] + base[f"{role}s"][-1:]:
                     continue
                 keys = REQUIRED[role] if kind == "delete" else ["zz_x"]
                 for key in keys:
                     doc = fresh()
-                    item = _objects(doc)[k][0]
+                    item = objects_of(doc)[k][0]
                     if kind == "delete":
                         del item[key]
                     else:
@@ -269,12 +276,12 @@ def fuzz_mutations(kind: str) -> Iterator[tuple[str, dict[str, Any]]]:
                     doc.setdefault(where, {})["zz_x"] = 1
                     yield f"base {b} {where} unknown", doc
         elif kind in ("type", "range"):
-            for i in _few(_numeric_slots(base), base):
-                name = _numeric_slots(base)[i][2]
+            for i in _few(numeric_slots(base), base):
+                name = numeric_slots(base)[i][2]
                 values = WRONG_TYPES if kind == "type" else OUT_OF_RANGE.get(name, [])
                 for value in values:
                     doc = fresh()
-                    box, key, _ = _numeric_slots(doc)[i]
+                    box, key, _ = numeric_slots(doc)[i]
                     box[key] = copy.deepcopy(value)
                     yield f"base {b} {name} = {value!r}", doc
         elif kind == "format":
@@ -369,7 +376,7 @@ def test_model_fields_valid_documents(where: str, value: Any,
     """Documents using the mission model's fields validate against the schema and load with
     the reader; what `Scenario.to_dict` writes back for them validates too."""
     doc = model_doc()
-    _set(doc, where, value)
+    set_field(doc, where, value)
     doc = json.loads(json.dumps(doc))
     assert errors(validators["scenario"], doc) == []
     assert errors(validators["scenario"], parse(doc).to_dict()) == []
@@ -481,7 +488,7 @@ def test_model_fields_invalid_documents(where: str, value: Any, field: str, word
     """Each malformed mission-model field is refused by the reader with its error (the field
     path and the words) and by the schema."""
     doc = model_doc()
-    _set(doc, where, value)
+    set_field(doc, where, value)
     doc = json.loads(json.dumps(doc))
     with pytest.raises(ScenarioError) as err:
         parse(doc)
@@ -505,7 +512,7 @@ def test_model_cross_field_cases_pass_the_schema(
         if (w, repr(v)) not in MODEL_NOT_EXPRESSIBLE:
             continue
         doc = model_doc()
-        _set(doc, w, copy.deepcopy(v))
+        set_field(doc, w, copy.deepcopy(v))
         assert not accepted(doc)
         assert errors(validators["scenario"], doc) == [], (w, v)
 

@@ -4,31 +4,15 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 from conftest import make_scenario, target, vehicle
+from helpers.fixed import FixedHeadings
 
 from crh_opt import simulate
-from crh_opt.capture import capture_probability
-from crh_opt.controller import Decision
-from crh_opt.reward import reward
-from crh_opt.simulator import run_mission
-from crh_opt.state import MissionState
-
-
-class FixedHeadings:
-    """A test policy: hold the given headings forever (duration inf)."""
-
-    name = "fixed"
-
-    def __init__(self, headings: list[float]) -> None:
-        self.headings = np.array(headings, dtype=float)
-        self.calls: list[float] = []
-
-    def decide(self, state: MissionState) -> Decision:
-        """Record the call time and return the fixed headings."""
-        self.calls.append(state.time)
-        return Decision(headings=self.headings.copy(), duration=math.inf)
+from crh_opt.model.capture import capture_probability
+from crh_opt.model.reward import reward
+from crh_opt.sim import RunControl
+from crh_opt.sim.simulator import run_mission
 
 
 def test_capture_time_and_probability_exact() -> None:
@@ -170,7 +154,7 @@ def test_max_steps_caps_the_mission() -> None:
     """``max_steps`` stops a mission after that many steps, with its own end reason."""
     sc = make_scenario(targets=FOUR_TARGETS)
     assert len(simulate(sc).steps) > 5
-    res = simulate(sc, max_steps=5)
+    res = simulate(sc, control=RunControl(max_steps=5))
     assert len(res.steps) == 5 and res.end_reason == "step_limit" and not res.all_visited
 
 

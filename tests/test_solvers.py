@@ -13,13 +13,13 @@ from conftest import SCENARIOS, make_doc, target, vehicle
 
 from crh_opt.api import simulate
 from crh_opt.cli import main as cli_main
+from crh_opt.crh import FORMULATIONS, SOLVERS
+from crh_opt.crh.formulations import get_formulation
+from crh_opt.crh.problem import PkProblem, build_problem
+from crh_opt.crh.solving import make_solver
 from crh_opt.errors import OptionError
-from crh_opt.formulations import get_formulation
-from crh_opt.plugins import FORMULATIONS, SOLVERS
-from crh_opt.problem import PkProblem, build_problem
-from crh_opt.scenario import Scenario, parse
-from crh_opt.solving import make_solver
-from crh_opt.state import MissionState
+from crh_opt.model import Scenario, parse
+from crh_opt.model.state import MissionState
 from solvers import pointwise
 from solvers.factored import factor_terms, product_best
 from solvers.ipopt import IpoptSolver, _compiled
@@ -107,7 +107,8 @@ def test_pointwise_equals_objective_batch(form: str, m: int) -> None:
     formulation it does not model (visits on the way: in_horizon) is declined, and `evaluate`
     then returns objective_batch itself."""
     problem = posed(5, m, form)
-    models_it = not (get_formulation(form).in_horizon or get_formulation(form).team)
+    fo = get_formulation(form)
+    models_it = not (fo.scoring.in_horizon or fo.team is not None)
     assert pointwise.supported(problem) == models_it
     u = np.random.default_rng(9).uniform(-4, 4, (300, m))
     np.testing.assert_allclose(pointwise.evaluate(problem, u), problem.objective_batch(u),
@@ -223,13 +224,23 @@ def test_same_seed_same_result(name: str) -> None:
         assert a.status == b.status
 
 
-def test_seeded_solvers_depend_on_the_seed() -> None:
-    """The seed reaches the randomised solvers (different seeds draw different starts)."""
+@pytest.mark.parametrize(("name", "options"), [
+    ("multistart", {"starts": 1, "coarse": 0, "halvings": 0}),  # the Sobol screen's best point
+    ("scipy-de", {"popsize": 1, "maxiter": 1, "polish": False}),  # the first population's best
+])
+def test_seeded_solvers_draw_from_their_generator(name: str, options: dict[str, object]) -> None:
+    """With a budget where the random draws alone decide the result, each of four seeds gives
+    its own objective, the same seed the same result, and a second solve by the same solver
+    draws anew from its generator (it does not replay the first solve's draws)."""
     problem = posed(33, 3, "paper", n=4)
-    for name in ("multistart", "scipy-de"):
-        a = make_solver(name, rng=np.random.default_rng(1)).solve(problem)
-        b = make_solver(name, rng=np.random.default_rng(2)).solve(problem)
-        assert a.evaluations != b.evaluations or not np.array_equal(a.headings, b.headings)
+    by_seed = [make_solver(name, options, rng=np.random.default_rng(seed)).solve(problem)
+               for seed in (1, 2, 3, 4)]
+    assert len({r.objective for r in by_seed}) == 4, [r.objective for r in by_seed]
+    solver = make_solver(name, options, rng=np.random.default_rng(1))
+    first, second = solver.solve(problem), solver.solve(problem)
+    np.testing.assert_array_equal(first.headings, by_seed[0].headings)
+    assert first.objective == by_seed[0].objective
+    assert second.objective != first.objective
 
 
 def test_ipopt_failure_falls_back_to_the_grid() -> None:

@@ -31,16 +31,18 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
-from crh_opt.capture import capture_probability
-from crh_opt.controller import CRHController
-from crh_opt.formulations import Formulation
-from crh_opt.problem import PkProblem
-from crh_opt.reward import reward
-from crh_opt.scenario import parse
-from crh_opt.simulator import run_mission
-from crh_opt.solving import SolveResult, make_result
+from crh_opt.crh.controller import CRHController
+from crh_opt.crh.formulations import Formulation, Horizons
+from crh_opt.crh.problem import PkProblem
+from crh_opt.crh.solving import SolveResult, make_result
+from crh_opt.model import parse
+from crh_opt.model.capture import capture_probability
+from crh_opt.model.reward import reward
+from crh_opt.sim import RunControl
+from crh_opt.sim.simulator import run_mission
 
-ASSUMPTION_3 = Formulation("assumption-3", "paper J with h_k = H_k", action_fraction=1.0)
+ASSUMPTION_3 = Formulation("assumption-3", "paper J with h_k = H_k",
+                           horizons=Horizons(action_fraction=1.0))
 
 
 class ExactTwoVehicleOneTarget:
@@ -129,7 +131,7 @@ def test_lemma1_and_theorem1(doc: dict) -> None:
     if start.min() <= s:
         return  # visited at t = 0: Definition 1 holds trivially
     controller = CRHController(sc, ExactTwoVehicleOneTarget(), ASSUMPTION_3, commit_range=0.0)
-    res = run_mission(sc, controller, max_steps=10_000)
+    res = run_mission(sc, controller, control=RunControl(max_steps=10_000))
     assert res.captures, "Theorem 1: the trajectory must converge to the target"
     visit = res.captures[0].time
     gaps = [abs(np.hypot(*(np.array(row) - y).T)[0] - np.hypot(*(np.array(row) - y).T)[1])

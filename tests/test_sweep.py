@@ -11,12 +11,15 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 from conftest import CliRun
 
-from crh_opt.sweep import code_version, expand, read_rows, run_sweep
-from crh_opt.sweep_report import summarize, write_report
+from crh_opt.render.sweep_report import write_report
+from crh_opt.workflow.sweep import code_version, read_rows, run_sweep
+from crh_opt.workflow.sweep_report import summarize
+from crh_opt.workflow.tasks import expand
 
 FAST = {"resolution": "12"}
 # Tests that start a Dask cluster: slow, and run one at a time on one xdist worker (two
@@ -80,18 +83,37 @@ def test_torn_last_line_is_rerun(tmp_path: Path) -> None:
     assert all(json.loads(line) for line in out.read_text().splitlines())
 
 
+def _relocate(monkeypatch: pytest.MonkeyPatch, where: dict[str, Path]) -> None:
+    """Make `code_version` find the packages named in ``where`` at those directories."""
+    import importlib.machinery
+    import importlib.util
+
+    real = importlib.util.find_spec
+
+    def find_spec(name: str, *args: Any) -> Any:
+        if name in where:
+            spec = importlib.machinery.ModuleSpec(name, None, is_package=True)
+            spec.submodule_search_locations = [str(where[name])]
+            return spec
+        return real(name, *args)
+
+    monkeypatch.setattr(importlib.util, "find_spec", find_spec)
+
+
 @pytest.mark.parametrize("package", ["crh_opt", "solvers", "bounds", "policies"])
 def test_code_version_changes_with_the_source_of_every_package(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, package: str
 ) -> None:
-    """Editing any source file of the installed packages changes `code_version`; undoing the
-    edit restores it. Checked on a copy of the source tree (``crh_opt.__file__`` points there)."""
+    """Editing any source file of the toolkit's packages changes `code_version`; undoing the
+    edit restores it. Checked on a copy of the source tree."""
     import crh_opt
 
     root = Path(crh_opt.__file__).resolve().parent.parent
+    where = {}
     for pkg in ("crh_opt", "solvers", "bounds", "policies"):
         shutil.copytree(root / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
-    monkeypatch.setattr(crh_opt, "__file__", str(tmp_path / "crh_opt" / "__init__.py"))
+        where[pkg] = tmp_path / pkg
+    _relocate(monkeypatch, where)
     before = code_version()
     source = tmp_path / package / "__init__.py"
     text = source.read_text()
@@ -101,11 +123,45 @@ def test_code_version_changes_with_the_source_of_every_package(
     assert code_version() == before
 
 
+def test_code_version_changes_with_a_plugins_source(tmp_path: Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """A registered plugin's code is part of the version: editing its module (which is never
+    imported for this) invalidates the rows it made; an unregistered package is not."""
+    import importlib.metadata
+
+    plugin = tmp_path / "my_plugin"
+    plugin.mkdir()
+    (plugin / "__init__.py").write_text("")
+    solver = plugin / "solver.py"
+    solver.write_text("SPEC = None\n")
+    (tmp_path / "bystander.py").write_text("x = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    real = importlib.metadata.entry_points
+
+    def entry_points(**kw: Any) -> Any:
+        found = list(real(**kw))
+        if kw.get("group") == "crh_opt.solvers":
+            found.append(importlib.metadata.EntryPoint("mine", "my_plugin.solver:SPEC",
+                                                       "crh_opt.solvers"))
+        return importlib.metadata.EntryPoints(found)
+
+    before = code_version()
+    monkeypatch.setattr(importlib.metadata, "entry_points", entry_points)
+    registered = code_version()
+    assert registered != before
+    solver.write_text("SPEC = None  # edited\n")
+    assert code_version() != registered
+    (tmp_path / "bystander.py").write_text("x = 2\n")
+    edited = code_version()
+    (tmp_path / "bystander.py").write_text("x = 3\n")
+    assert code_version() == edited
+
+
 def test_rows_of_other_code_are_rerun_not_reused(tmp_path: Path,
                                                  monkeypatch: pytest.MonkeyPatch) -> None:
     """A rerun under the same code skips every task; under changed code it runs every task
     again (the old rows stay in the file, keyed by their own version)."""
-    import crh_opt.sweep as sweep
+    import crh_opt.workflow.sweep as sweep
 
     out = tmp_path / "s.jsonl"
     tasks = expand(["m2n1"], range(2), solver_options=FAST)
@@ -189,3 +245,32 @@ def test_cli_sweep_runs_unchanged_on_an_existing_cluster(cli: Cli, tmp_path: Pat
     assert sorted(r["seed"] for r in read_rows(out)) == [0, 1, 2, 3]
     assert "ran 4" in proc.stdout
     assert (tmp_path / "rep.md").read_text().startswith("# Sweep summary")
+
+
+def test_an_unreachable_scheduler_is_one_line_and_writes_nothing(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, cli: Any) -> None:
+    """`--scheduler` at an address where nothing listens: the sweep says what it is trying,
+    gives up after the connect timeout with one line naming the option, and leaves no output
+    file behind (nor a report)."""
+    from conftest import assert_clean_error
+
+    from crh_opt.workflow import sweep
+
+    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT", 0.5)
+    out = tmp_path / "rows.jsonl"
+    run = cli("sweep", "--family", "m2n1", "--seeds", "0:2", "--out", str(out),
+              "--report", str(tmp_path / "report"), "--scheduler", "tcp://127.0.0.1:9")
+    lines = run.stderr.strip().splitlines()
+    assert lines[0] == "sweep: connecting to the dask scheduler at tcp://127.0.0.1:9 ..."
+    assert_clean_error(type(run)(run.returncode, run.stdout, "\n".join(lines[1:])),
+                       "--scheduler tcp://127.0.0.1:9", "cannot connect within 0.5 s")
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_the_progress_bar_is_drawn_only_on_a_terminal(tmp_path: Path, cli: Any) -> None:
+    """Redirected stderr (a log file, a pipe) gets no progress bar: only the summary line."""
+    run = cli("sweep", "--family", "m2n1", "--seeds", "0:2", "--out", str(tmp_path / "r.jsonl"),
+              "--workers", "0", "--solver-opt", "resolution=12")
+    assert run.returncode == 0, run.stderr
+    assert "mission" not in run.stderr and "%|" not in run.stderr, run.stderr
+    assert "sweep: 2 tasks" in run.stdout

@@ -11,19 +11,20 @@ import pytest
 from conftest import CliRun, assert_clean_error, make_doc, target, vehicle
 
 from crh_opt.api import simulate
-from crh_opt.commands.sweep import parse_seeds
+from crh_opt.cli.sweep import parse_seeds
 from crh_opt.errors import OptionError
-from crh_opt.families import (
+from crh_opt.model import load_scenario
+from crh_opt.workflow.families import (
     FAMILIES,
-    Family,
     family_from_spec,
     family_params,
     family_spec,
     get_family,
     resolve_family,
 )
-from crh_opt.scenario import load_scenario
-from crh_opt.sweep import ScenarioFile, Task, expand, read_rows, run_sweep, run_task
+from crh_opt.workflow.family import Family
+from crh_opt.workflow.sweep import read_rows, run_sweep, run_task
+from crh_opt.workflow.tasks import ScenarioFile, Task, expand
 
 Cli = Callable[..., CliRun]
 FAST = ["--workers", "0", "--no-progress", "--solver-opt", "resolution=12"]
@@ -374,7 +375,7 @@ def test_row_splits_out_the_reward_of_emerging_targets() -> None:
     """``reward_emerging`` is the expected reward of the captures of targets that appear after
     the start: the mission's captures re-added by hand, and 0 on a family without them."""
     from crh_opt.api import simulate
-    from crh_opt.families import get_family
+    from crh_opt.workflow.families import get_family
 
     task = expand(["m2n6-emerging"], [3], formulations=["team"])[0]
     row = run_task(task)

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from conftest import CliRun, assert_clean_error, make_doc, target, vehicle
 
-from crh_opt.commands.table import formulation_list
+from crh_opt.cli.table import formulation_list
 
 Cli = Callable[..., CliRun]
 FAST = ("--solver-opt", "resolution=12")
@@ -105,16 +105,16 @@ def test_bound_is_computed_once_per_scenario(cli: Cli, tiny: list[str], tmp_path
                                              monkeypatch: pytest.MonkeyPatch) -> None:
     """Formulations side by side share the scenario's bounds (one computation of each, the
     step bound and the certified one, not one per formulation)."""
-    import crh_opt.table
+    import crh_opt.workflow.table
 
     calls: list[str] = []
-    real = crh_opt.table.compute_bound
+    real = crh_opt.workflow.table.compute_bound
 
     def counting(scenario, method, *a, **kw):  # type: ignore[no-untyped-def]
         calls.append(f"{scenario.name}:{method}")
         return real(scenario, method, *a, **kw)
 
-    monkeypatch.setattr(crh_opt.table, "compute_bound", counting)
+    monkeypatch.setattr(crh_opt.workflow.table, "compute_bound", counting)
     _table(cli, tmp_path / "o", *tiny, "--formulation", "paper,consistent,wait")
     assert calls == ["tiny_a:exhaustive", "tiny_a:certified", "tiny_b:exhaustive",
                      "tiny_b:certified"]

@@ -10,15 +10,15 @@ import pytest
 import crh_opt
 from crh_opt.api import initial_state
 from crh_opt.cli import main
-from crh_opt.controller import CRHController
+from crh_opt.crh.controller import CRHController
+from crh_opt.crh.formulations import get_formulation
+from crh_opt.crh.problem import build_problem
+from crh_opt.crh.solving import make_solver
 from crh_opt.errors import OptionError
-from crh_opt.families import get_family
-from crh_opt.formulations import get_formulation
-from crh_opt.problem import build_problem
-from crh_opt.reward import reward
-from crh_opt.scenario import parse
-from crh_opt.simulator import run_mission
-from crh_opt.solving import make_solver
+from crh_opt.model import parse
+from crh_opt.model.reward import reward
+from crh_opt.sim.simulator import run_mission
+from crh_opt.workflow.families import get_family
 
 TEAM = get_formulation("team")
 
@@ -89,9 +89,10 @@ def test_teams_are_kept_while_nobody_fails() -> None:
 
         def decide(self, state):
             d = ctl.decide(state)
-            if d.problem is not None and d.problem.team is not None:
-                teams = d.problem.team.plan.teams
-                vi = d.problem.vehicle_index
+            problem = ctl.problem
+            if d.status != "idle" and problem is not None and problem.team is not None:
+                teams = problem.team.plan.teams
+                vi = problem.vehicle_index
                 seen.append(sorted(tuple(sorted(int(vi[x]) for x in row if x >= 0))
                                    for row in teams))
             return d
@@ -165,11 +166,12 @@ def test_the_next_step_starts_from_the_previous_plan() -> None:
     shows up reversed in the next one."""
     import dataclasses
 
-    from crh_opt.team import team_context
-    from crh_opt.teamplan import TeamPlan
+    from crh_opt.team.config import TeamConfig
+    from crh_opt.team.context import team_context
+    from crh_opt.team.plan import TeamPlan
 
     sc = get_family("m4n16").generate(0)
-    form = dataclasses.replace(TEAM, team_passes=0, team_restarts=0, team_cold_restarts=0)
+    form = TEAM.derive("team-construction", team_passes=0, team_restarts=0, team_cold_restarts=0)
     first = build_problem(sc, initial_state(sc), form, 0.3)
     assert first is not None and first.team is not None
     plan = first.team.plan
@@ -179,14 +181,10 @@ def test_the_next_step_starts_from_the_previous_plan() -> None:
         flipped[k, : r.size] = r[::-1]
     previous = dataclasses.replace(first.team, plan=TeamPlan(
         teams=plan.teams, routes=flipped, value=plan.value, evaluations=0))
-    again = team_context(first.targets, first.positions, first.speeds, first.time,
-                         sc.mission_time, first.vehicle_index, first.target_index,
-                         team_size=2, step=1.0, passes=0, tolerance=1e-6, previous=previous,
-                         restarts=0, cold_restarts=0)
-    fresh = team_context(first.targets, first.positions, first.speeds, first.time,
-                         sc.mission_time, first.vehicle_index, first.target_index,
-                         team_size=2, step=1.0, passes=0, tolerance=1e-6, previous=None,
-                         restarts=0, cold_restarts=0)
+    config = TeamConfig(size=2, step=1.0, passes=0, restarts=0, cold_restarts=0, regroup=0)
+    again = team_context(first.team.arrays, first.vehicle_index, first.target_index, config,
+                         previous=previous)
+    fresh = team_context(first.team.arrays, first.vehicle_index, first.target_index, config)
     kept = [tuple(again.plan.route(k)) for k in range(again.plan.routes.shape[0])]
     assert kept == [tuple(flipped[k][flipped[k] >= 0]) for k in range(flipped.shape[0])]
     assert kept != [tuple(fresh.plan.route(k)) for k in range(fresh.plan.routes.shape[0])]

@@ -1,4 +1,4 @@
-"""Tests of `crh_opt.teamplan`: value model, local search, rollout, team forming."""
+"""Tests of `crh_opt.team.plan`: value model, local search, rollout, team forming."""
 
 from __future__ import annotations
 
@@ -8,63 +8,25 @@ from typing import Any
 
 import numpy as np
 import pytest
+from helpers.teams import family_arrays, random_arrays
 
-from crh_opt.capture import capture_probability
-from crh_opt.controller import Decision
-from crh_opt.families import get_family
-from crh_opt.geometry import first_entry_times
-from crh_opt.problem import target_arrays
-from crh_opt.reward import reward
-from crh_opt.scenario import Scenario, parse
-from crh_opt.simulator import run_mission
-from crh_opt.state import MissionState
-from crh_opt.teamplan import (
-    TeamArrays,
-    TeamPlan,
-    form_teams,
-    member_targets,
-    plan_headings,
-    plan_routes,
-    plan_value,
-    remap_routes,
-    rollout_values,
-    team_arrays,
-)
+from crh_opt.model import Scenario, parse
+from crh_opt.model.capture import capture_probability
+from crh_opt.model.geometry import first_entry_times
+from crh_opt.model.reward import reward
+from crh_opt.model.state import MissionState
+from crh_opt.objective import target_arrays
+from crh_opt.sim import Decision
+from crh_opt.sim.simulator import run_mission
+from crh_opt.team.arrays import TeamArrays, team_arrays
+from crh_opt.team.config import TeamConfig
+from crh_opt.team.grouping import form_teams
+from crh_opt.team.plan import TeamPlan, plan_routes, plan_value, remap_routes
+from crh_opt.team.rollout import member_targets, plan_headings, rollout_values
 
 # ------------------------------------------------------------------------------------------
 # helpers
 # ------------------------------------------------------------------------------------------
-
-
-def random_arrays(rng: np.random.Generator, m: int, n: int, *, area: float = 20.0,
-                  mission_time: float | None = None, time: float = 0.0,
-                  need: np.ndarray | None = None) -> TeamArrays:
-    """A random problem with heterogeneous speeds and per-pair (symmetric) capture tables."""
-
-    def sym(low: float, high: float) -> np.ndarray:
-        a = rng.uniform(low, high, (n, m, m))
-        return (a + a.transpose(0, 2, 1)) / 2.0
-
-    p_max = sym(0.6, 1.0)
-    return TeamArrays(
-        positions=rng.uniform(0.0, area, (m, 2)),
-        speeds=rng.uniform(0.5, 1.5, m),
-        time=time,
-        mission_time=float(rng.uniform(30.0, 120.0) if mission_time is None else mission_time),
-        y=rng.uniform(0.0, area, (n, 2)),
-        r_max=rng.uniform(40.0, 80.0, n),
-        deadline=rng.uniform(10.0, 40.0, n),
-        alpha=rng.uniform(0.2, 0.9, n),
-        beta=rng.uniform(0.05, 0.3, n),
-        size=rng.uniform(0.05, 0.5, n),
-        d_star=sym(1.0, 3.0),
-        p_max=p_max,
-        p_min=p_max * sym(0.0, 0.5),
-        decay=sym(1.0, 3.0),
-        single_p_min=rng.uniform(0.0, 0.3, n),
-        need=np.full(n, 2) if need is None else need,
-        vanish=np.full(n, np.inf),
-    )
 
 
 def reference_value(a: TeamArrays, teams: np.ndarray, routes: np.ndarray) -> float:
@@ -118,14 +80,6 @@ def random_plan(rng: np.random.Generator, m: int, n: int, sizes: list[int]) -> t
         mine = rng.permutation(np.flatnonzero(owner == k))
         routes[k, : mine.size] = mine
     return teams, routes
-
-
-def family_arrays(family: str, seed: int, vehicles: int | None = None) -> TeamArrays:
-    sc = get_family(family).generate(seed)
-    m = len(sc.vehicles) if vehicles is None else vehicles
-    n = len(sc.targets)
-    targets = target_arrays(sc, np.arange(n), np.arange(m))
-    return team_arrays(targets, sc.vehicle_positions[:m], sc.speeds[:m], 0.0, sc.mission_time)
 
 
 def close(a: float, b: float, rtol: float = 1e-9) -> bool:
@@ -184,7 +138,7 @@ def test_search_never_worse_than_warm_start_or_construction(sizes: list[int]) ->
         a = random_arrays(rng, m, n)
         teams, warm = random_plan(rng, m, n, sizes)
         warm_value = plan_value(a, teams, warm)
-        built = plan_routes(a, teams, warm, passes=0)
+        built = plan_routes(a, teams, warm, TeamConfig(passes=0))
         plan = plan_routes(a, teams, warm)
         assert built.value >= warm_value - 1e-9
         assert plan.value >= built.value - 1e-9
@@ -192,7 +146,7 @@ def test_search_never_worse_than_warm_start_or_construction(sizes: list[int]) ->
         routed = plan.routes[plan.routes >= 0]
         assert routed.size == np.unique(routed).size
         cold = plan_routes(a, teams)
-        assert cold.value >= plan_routes(a, teams, passes=0).value - 1e-9
+        assert cold.value >= plan_routes(a, teams, None, TeamConfig(passes=0)).value - 1e-9
 
 
 def _best_route(a: TeamArrays, teams: np.ndarray, k: int, subset: tuple[int, ...]) -> float:
@@ -223,7 +177,7 @@ def test_search_near_enumerated_optimum() -> None:
             s0 = tuple(j for j in range(5) if label[j] == 0)
             s1 = tuple(j for j in range(5) if label[j] == 1)
             optimum = max(optimum, best[(0, s0)] + best[(1, s1)])
-        value = plan_routes(a, teams, restarts=0, cold_restarts=0).value
+        value = plan_routes(a, teams, None, TeamConfig(restarts=0, cold_restarts=0)).value
         assert value <= optimum + 1e-9
         ratio = value / optimum if optimum > 0 else 1.0
         within += ratio >= 0.99
@@ -246,8 +200,9 @@ def test_iterated_search_never_worse_than_local_search(sizes: list[int]) -> None
         a = random_arrays(rng, m, n)
         teams, warm = random_plan(rng, m, n, sizes)
         for w in (None, warm):
-            plain = plan_routes(a, teams, w, restarts=0, cold_restarts=0)
-            ils = plan_routes(a, teams, w, restarts=6, cold_restarts=6, ruin=1 + trial % 5,
+            plain = plan_routes(a, teams, w, TeamConfig(restarts=0, cold_restarts=0))
+            ils = plan_routes(a, teams, w,
+                              TeamConfig(restarts=6, cold_restarts=6, ruin=1 + trial % 5),
                               threshold=0.02 * (trial % 2))
             assert ils.value >= plain.value - 1e-9
             assert close(ils.value, plan_value(a, teams, ils.routes))
@@ -259,16 +214,16 @@ def test_iterated_search_is_deterministic_and_improves_family_plan() -> None:
     """Same inputs, same plan with rounds; on m10n50 the rounds find a better plan."""
     a = family_arrays("m10n50", 1)
     teams = form_teams(a.positions, a.speeds)
-    plain = plan_routes(a, teams, restarts=0, cold_restarts=0)
-    first = plan_routes(a, teams, restarts=10, cold_restarts=10)
-    second = plan_routes(a, teams, restarts=10, cold_restarts=10)
+    plain = plan_routes(a, teams, None, TeamConfig(restarts=0, cold_restarts=0))
+    first = plan_routes(a, teams, None, TeamConfig(restarts=10, cold_restarts=10))
+    second = plan_routes(a, teams, None, TeamConfig(restarts=10, cold_restarts=10))
     assert np.array_equal(first.routes, second.routes)
     assert first.value == second.value and first.evaluations == second.evaluations
     assert first.value >= plain.value - 1e-9
     with pytest.raises(ValueError):
-        plan_routes(a, teams, ruin=0)
+        plan_routes(a, teams, None, TeamConfig(ruin=0))
     with pytest.raises(ValueError):
-        plan_routes(a, teams, restarts=-1)
+        plan_routes(a, teams, None, TeamConfig(restarts=-1))
 
 
 def test_search_is_deterministic() -> None:
@@ -290,13 +245,13 @@ def test_warm_start_drops_absent_targets_and_tolerance_skips() -> None:
     a = random_arrays(rng, 4, 6, mission_time=200.0)
     teams = np.array([[0, 1], [2, 3]], dtype=np.int64)
     warm = np.array([[7, 0, 0, -1], [9, 1, 0, 2]], dtype=np.int64)
-    plan = plan_routes(a, teams, warm, passes=0)
+    plan = plan_routes(a, teams, warm, TeamConfig(passes=0))
     routed = plan.routes[plan.routes >= 0]
     assert routed.size == np.unique(routed).size and routed.max() < 6
     # Long after the deadlines every reward is below 1e-3, except where beta is tiny.
     late = a._replace(time=400.0, mission_time=1000.0,
                       beta=np.where(np.arange(6) == 2, 1e-3, a.beta))
-    plan = plan_routes(late, teams, tolerance=1e-3)
+    plan = plan_routes(late, teams, None, TeamConfig(tolerance=1e-3))
     assert set(plan.routes[plan.routes >= 0].tolist()) == {2}
 
 

@@ -19,8 +19,14 @@ from bounds import kernels as K
 from bounds.exhaustive import exhaustive
 from bounds.model import StepModel, step_model
 from bounds.options import ExhaustiveOptions
-from bounds.timebound import completion_time_lower_bound, search_time_bound, tree_time_bound
-from crh_opt.scenario import parse
+from bounds.timebound import (
+    MAX_WORK,
+    completion_time_lower_bound,
+    root_expansion_work,
+    search_time_bound,
+    tree_time_bound,
+)
+from crh_opt.model import parse
 
 TOL = 1e-9
 
@@ -91,7 +97,7 @@ def test_never_above_the_exact_minimum_on_random_instances() -> None:
     """On 390 seeded instances (N = 1..7; M = 2 and 3; 80 with unequal speeds, 60 started at
     t0 > 0 from other positions, 60 with the vehicles within 2 of each other, where the
     separation tree binds at the root) the bound is <= the exhaustive search's minimum
-    completion time and at least today's spanning-tree bound; so are the root bound alone and
+    completion time and at least the spanning-tree bound; so are the root bound alone and
     searches stopped early on work or memory (which exercise the open-node minimum and the
     bounds of children dropped for lack of room)."""
     rng = np.random.default_rng(20240610)
@@ -125,7 +131,7 @@ def test_never_above_the_exact_minimum_on_random_instances() -> None:
 
 def test_teams_of_three_fall_back_to_the_tree_bound_and_stay_valid() -> None:
     """With teams of b = 3 on M = 3 (some targets b = 3, others 2; 24 instances, N <= 4, some
-    with unequal speeds and t0 > 0) the bound is today's tree bound (the search scores pairs
+    with unequal speeds and t0 > 0) the bound is the tree bound (the search scores pairs
     only) and <= the brute-force minimum completion time of the team model."""
     rng = np.random.default_rng(7)
     for k in range(24):
@@ -144,7 +150,7 @@ def test_teams_of_three_fall_back_to_the_tree_bound_and_stay_valid() -> None:
 def test_known_answer_two_targets() -> None:
     """v1 at (0,0), v2 at (6,0); t1 at (3,0), t2 at (3,4). By hand: t1 first (either vehicle
     flies 3; the other meets it on t1), then t2 from t1 (4): 7. t2 first: 5, then t1 from t2
-    (4): 9. So the minimum completion time is 7; today's bound is max(max E = 5, MST 7 / W 2) =
+    (4): 9. So the minimum completion time is 7; the tree bound is max(max E = 5, MST 7 / W 2) =
     5; the search proves 7 exactly."""
     sc = make_scenario(vehicles=[vehicle("v1", 0, 0), vehicle("v2", 6, 0)],
                        targets=[target("t1", 3, 0), target("t2", 3, 4)])
@@ -157,7 +163,7 @@ def test_known_answer_two_targets() -> None:
 def test_separation_tree_known_answer() -> None:
     """Two vehicles together at (15, 0) (separation 0), targets at x = 0, 10, 20, 30 on the x
     axis. MST of root + targets: 5 (root to x = 10) + 5 (root to x = 20) + 10 + 10 = 30, so
-    today's bound is max(30 / W = 15, max E = 15) = 15; the separation tree is the same tree
+    the tree bound is max(30 / W = 15, max E = 15) = 15; the separation tree is the same tree
     over one speed, 30. Exact: together the vehicles stay together, so the lead walks a
     Hamiltonian path from x = 15, best 5 + 10 + 20 + 10 = 45, which the search proves."""
     sc = make_scenario(vehicles=[vehicle("v1", 15, 0), vehicle("v2", 15, 0)],
@@ -179,14 +185,15 @@ def test_no_targets_and_cache() -> None:
     assert completion_time_lower_bound(model) == completion_time_lower_bound(model)
 
 
-def test_large_model_is_fast_and_at_least_the_tree_bound() -> None:
-    """N = 200, M = 10 returns within seconds (the search is skipped: one expansion exceeds the
-    budget) and is no lower than today's bound."""
-    import time
-
+def test_large_model_skips_the_search_and_is_at_least_the_tree_bound() -> None:
+    """N = 200, M = 10: expanding the root alone would exceed the work budget, so the search
+    is skipped (the bound is the root's node bound, as with no budget at all, and not exact)
+    and no lower than the tree bound. (Its time is printed by ``benchmarks.bench_bounds``.)"""
+    assert root_expansion_work(200, 10) > MAX_WORK
     model = random_model(np.random.default_rng(11), 200, 10)
-    started = time.perf_counter()
+    found = search_time_bound(model)
+    assert found is not None and found == search_time_bound(model, max_work=0)
+    assert found[1] is False
     lb = completion_time_lower_bound(model)
-    assert time.perf_counter() - started < 10.0
     old = tree_time_bound(model)
     assert lb is not None and old is not None and lb >= old

@@ -3,6 +3,7 @@ without the network, and publishing exactly the files benchmarks/ci_suite.py wri
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -109,9 +110,30 @@ def test_benchmark_workflow_publishes_the_suite_files() -> None:
         assert "github.event_name=='push'" in push and "github.ref=='refs/heads/main'" in push
 
 
-@pytest.mark.parametrize("name", ["QUALITY_FILE", "TIMES_FILE"])
-def test_suite_writes_its_named_files(name: str) -> None:
-    """The constants are what ci_suite.main passes to atomic_write_text (not a stale copy)."""
-    source = Path(ci_suite.__file__).read_text()
-    assert f"atomic_write_text({name}, " in source
-    assert getattr(ci_suite, name).parent == ROOT / "reports"
+def test_suite_writes_its_named_files_and_gates_by_the_baselines_limits(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """ci_suite.main writes the two published files (the paths benchmarks.yml publishes) and
+    gates on the limits stored in the baseline: a figure 0.05 below passes under a stored
+    tolerance of 0.1 and fails under 0.02; a time ratio 1.8x its baseline fails under a stored
+    limit of 1.5 and passes under 2.0."""
+    quality = {"case mean": 0.95}
+    times = {"reference": 0.1, "mission total": 1.0}  # ratio 10 (gated: >= MIN_GATED)
+    monkeypatch.setattr(ci_suite, "run", lambda repeats: (dict(quality), dict(times)))
+    for name in ("QUALITY_FILE", "TIMES_FILE", "BASELINE"):
+        monkeypatch.setattr(ci_suite, name, tmp_path / f"{name}.json")
+
+    def gate(tolerance: float, time_limit: float, ratio: float) -> int:
+        (tmp_path / "BASELINE.json").write_text(json.dumps(
+            {"figures": {"case mean": 1.0}, "tolerance": tolerance, "time_limit": time_limit,
+             "time_ratios": {"mission total": 10.0 / ratio}}))
+        return ci_suite.main([])
+
+    assert gate(0.1, 2.0, 1.8) == 0
+    written = json.loads((tmp_path / "QUALITY_FILE.json").read_text())
+    assert written == [{"name": "case mean", "unit": "ratio", "value": 0.95}]
+    timed = {r["name"]: r["value"] for r in json.loads((tmp_path / "TIMES_FILE.json").read_text())}
+    assert timed["time/reference mission total"] == 10.0
+    assert gate(0.02, 2.0, 1.8) == 1  # quality 0.05 below, tolerance 0.02
+    assert gate(0.1, 1.5, 1.8) == 1  # time ratio 1.8x, limit 1.5x
+    capsys.readouterr()

@@ -5,23 +5,27 @@ radius level (inside its disk, or a helper ring), a slot an interval ``[theta_t,
 delta)``. A visit earns ``credit[slot, node] - penalty[node]``; from ``(n, t)`` the next visit is
 to a node of another target, in a slot ``t' >= t + offset[n, n']``, and a next visit in the
 *same* slot must be to a target of higher index (visits within one slot may be taken in any
-order, `bounds.certified` proves it, and this order keeps the graph acyclic). The DP runs
+order, docs/bounds.md proves it, and this order keeps the graph acyclic). The DP runs
 backwards over slots and returns, for every ``(slot, node)``, the best value of a path that
 starts there or later; a vehicle's best path is then read off at its own start slots.
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numba as nb
 import numpy as np
+
+if TYPE_CHECKING:
+    from bounds.certified.classes import NgMemory, VehicleClass
 
 NEG = -np.inf
 
 
 @nb.njit(cache=True)
-def price(credit: np.ndarray, node_target: np.ndarray, penalty: np.ndarray, offsets: np.ndarray,
-          order: np.ndarray, end_slot: int, ng: np.ndarray, trans: np.ndarray,
-          far_mask: np.ndarray, first_node: np.ndarray) -> tuple[np.ndarray, ...]:
+def price(credit: np.ndarray, node_target: np.ndarray, penalty: np.ndarray,
+          vehicle_class: VehicleClass, memory: NgMemory) -> tuple[np.ndarray, ...]:
     """Backward DP over slots and ng-memories for one class of vehicles.
 
     ng-route relaxation: each target j has a neighbourhood ``ng[j]`` (its g nearest other
@@ -39,22 +43,18 @@ def price(credit: np.ndarray, node_target: np.ndarray, penalty: np.ndarray, offs
         Target of each node, int64 (Nn,); nodes are sorted by target.
     penalty : numpy.ndarray
         What a visit to each node pays (its row's multiplier), float64 (Nn,).
-    offsets : numpy.ndarray
-        Least slot offset from node n to node n', int64 (Nn, Nn).
-    order : numpy.ndarray
-        For each node, the nodes sorted by offset, int64 (Nn, Nn) (itself last).
-    end_slot : int
-        Slots ``t >= end_slot`` are not available to this class (failure or mission end).
-    ng : numpy.ndarray
-        Neighbourhoods, int64 (N, g) (-1 pads).
-    trans : numpy.ndarray
-        ``trans[j, q, r]``: where target ``ng[ng[j, q], r]`` sits in j's memory: its bit in
-        ``ng[j]``, -2 if it is j itself, -1 if neither; int64 (N, g, g).
-    far_mask : numpy.ndarray
-        Memory at k after a move from j to k outside ``ng[j]``: j's bit in ``ng[k]`` or 0,
-        int64 (N, N).
-    first_node : numpy.ndarray
-        The nodes of target j are ``first_node[j]`` to ``first_node[j + 1] - 1``, int64 (N + 1,).
+    vehicle_class : VehicleClass
+        The class (`bounds.certified.classes.VehicleClass`): ``offsets``, the least slot offset
+        from node n to node n', int64 (Nn, Nn); ``order``, for each node the nodes sorted by
+        offset (itself last); ``end_slot``, slots ``t >= end_slot`` are not available to it
+        (failure or mission end).
+    memory : NgMemory
+        The ng-route data (`bounds.certified.classes.NgMemory`): ``ng``, neighbourhoods, int64
+        (N, g) (-1 pads); ``trans[j, q, r]``, where target ``ng[ng[j, q], r]`` sits in j's
+        memory: its bit in ``ng[j]``, -2 if it is j itself, -1 if neither, int64 (N, g, g);
+        ``far_mask``, the memory at k after a move from j to k outside ``ng[j]``: j's bit in
+        ``ng[k]`` or 0, int64 (N, N); ``first_node``, the nodes of target j are
+        ``first_node[j]`` to ``first_node[j + 1] - 1``, int64 (N + 1,).
 
     Returns
     -------
@@ -63,6 +63,8 @@ def price(credit: np.ndarray, node_target: np.ndarray, penalty: np.ndarray, offs
         memory at slot t or later (``-inf`` if none); ``ss``: that first slot; ``hn``, ``hm``,
         ``hs`` (K, Nn, 2^g): the next visit's node (-1: stop), memory and slot.
     """
+    offsets, order, end_slot = vehicle_class.offsets, vehicle_class.order, vehicle_class.end_slot
+    ng, trans, far_mask, first_node = memory
     k, nn = credit.shape
     g = ng.shape[1]
     nmask = 1 << g

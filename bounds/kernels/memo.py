@@ -1,53 +1,11 @@
 """Dominance between partial sequences of the step model, compiled: a fixed-size table of states.
 
-Why a dominated partial sequence can be dropped (the derivation)
-----------------------------------------------------------------
-A node of the search is a partial sequence; what its continuations can do depends only on its
-*state*: the set ``S`` of targets visited, the vehicle positions ``x`` and the time ``t`` (and,
-for its total, the reward ``acc`` collected so far). Take two nodes X and Y with the same ``S``
-and the same positions, ``x_Y = x_X`` (bit for bit), and ``t_Y <= t_X``.
-
-- *Positions and times.* A visit's flight, the helper's travel, the positions it leaves and the
-  helper distance ``h`` are functions of the positions alone (`bounds.kernels.visit.apply_visit`
-  never reads the time except to add the flight to it). So any continuation sequence ``sigma``
-  (the same targets and pairs) applied to X and to Y produces the same positions, the same ``h``
-  and hence the same probabilities ``p`` at every visit, and visit times ``t_X + o_k`` and
-  ``t_Y + o_k`` accumulated from the same flights. Floating-point addition is monotone, so the
-  k-th visit of ``sigma`` from Y is no later than from X, bit for bit: ``tau_Y,k <= tau_X,k``.
-- *Completion time* (the search of mode 1). The last visit of ``sigma`` from Y is no later than
-  from X, for every ``sigma``: the best completion below Y is at least as early as the best
-  below X. X can be dropped.
-- *Reward* (mode 0). ``R_j`` is non-increasing, so each visit of ``sigma`` collects
-  ``p R_j(tau_Y,k) >= p R_j(tau_X,k)``; with ``acc_Y >= acc_X`` every completion of Y is worth at
-  least the same completion of X. X can be dropped. In floating point ``R_j`` is monotone up to
-  a few ulps (its two branches meet at the deadline, and ``exp`` is faithfully rounded), so when
-  ``t_Y < t_X`` the rule asks ``acc_Y >= acc_X + margin`` with a margin (`make_memo`,
-  ``1e-12 (1 + sum_j R_max,j)``) far above what those ulps can add up to over a sequence; when
-  ``t_Y == t_X`` every visit is bit for bit the same and ``acc_Y >= acc_X`` suffices (rounded
-  addition is monotone).
-- *Identical vehicles.* If swapping two vehicles ``u, v`` leaves the model unchanged (equal
-  speeds and equal capture parameters under the swap, for every target and pair, bit for bit),
-  then a state and the state with their positions swapped have the same continuations up to
-  renaming ``u <-> v`` in the pairs: the same times, positions (swapped) and rewards. Such swaps
-  generate a group whose orbits are the classes of `vehicle_classes` (transitive: ``(u w) =
-  (u v)(v w)(u v)``), so any permutation within the classes is exact, and states are compared
-  after sorting the positions within each class (`canonical`).
-
-So the search may drop X as soon as some Y with the same canonical state *beats* it (below), and Y
-itself is (or was) searched or dropped on the same grounds: every stored state is a child the search
-generated, so it is searched, pruned by the node bound (the loop over its siblings ends only when
-every one is searched, dropped or bounded out), or dropped in turn. X is checked when it is
-generated and again when the search reaches it (a state stored in between may beat it). Y beats X
-when ``t_Y <= t_X``, ``acc_Y >= acc_X`` (+ margin if ``t_Y < t_X``; acc is 0 in mode 1) and either
-one of these is strict or Y was stored first (smaller ``serial``). Beating is transitive and acyclic
-(a strict order), so a chain of drops ends at a node the search keeps, which beats every node of the
-chain: its subtree contains a completion at least as good as each dropped one. A kept node's subtree
-is searched or pruned by the node bound, and a bound that rules out the kept node rules out every
-node it beats. Hence the search still returns the optimum of plain enumeration.
-
-The table is a cache: entries are overwritten when their bucket is full, which only loses
-pruning, never exactness. Its contents depend on the search order alone, so results stay
-reproducible.
+A partial sequence whose state (visited targets, vehicle positions up to permutations of
+identical vehicles) another one reached no later and with no less reward is dropped: its
+continuations are the same visits, shifted in time, and rewards do not grow with time. Why this
+never loses the optimum is in docs/bounds.md, *Dominance between partial sequences*. The table
+is a cache: entries are overwritten when their bucket is full, which only loses pruning, never
+exactness, and its contents depend on the search order alone, so results stay reproducible.
 """
 
 from __future__ import annotations
@@ -66,7 +24,7 @@ MAX_MASK_TARGETS = 52
 
 
 class Memo(NamedTuple):
-    """The dominance table (module docstring) and its scratch.
+    """The dominance table and its scratch (docs/bounds.md, *Dominance between partial sequences*).
 
     Attributes
     ----------
@@ -199,7 +157,7 @@ def canonical(memo: Memo, pos: np.ndarray, mask: int) -> int:
     """Write the canonical key of positions ``pos`` to ``memo.buf``; return the state's hash.
 
     Vehicles are listed by class, and within a class by position (x, then y): states that differ
-    by a permutation within classes get the same key (module docstring).
+    by a permutation within classes get the same key (docs/bounds.md, *Identical vehicles*).
 
     Parameters
     ----------

@@ -1,63 +1,10 @@
 """Node bounds of the branch and bound, compiled: what a state can still collect, and when it ends.
 
-Derivations
------------
-A *state* is (vehicle positions ``x_i``, time ``t``, set ``S`` of targets still to visit). Write
-``d_ij = |x_i - y_j|``, ``W`` for the sum of the two largest speeds, and ``R_j`` for (2), which is
-non-increasing in time.
-
-*Per-target ceiling.* A later visit of j with lead a and helper b happens at some ``tau`` with
-``tau >= A = t + d_aj / V_a`` (the lead flies at most at full speed), and the helper is then at
-distance at least ``d_bj - V_b (tau - t)`` (it moves at most ``V_b``), which is ``< d*`` only if
-``tau > B = t + (d_bj - d*) / V_b``. So the visit collects at most
-``max(p_max R_j(max(A, B)), p_min R_j(A))`` (R non-increasing), and the most j can add is
-``u_j = max`` of that over the ordered pairs. Hence ``sum_{j in S} u_j`` bounds what the state
-can still collect.
-
-*Positions.* The visits of S happen one after another. Let ``T_k`` bound from below the time of
-the k-th of them: (i) k distinct targets each need ``tau >= E_j = t + min_i d_ij / V_i``, so
-``T_k >= `` the k-th smallest ``E_j``; (ii) by the k-th visit the leads' paths pass through k
-targets; contracting the vehicles' current positions into one root node, each vehicle's
-polyline (its position, then the targets it led, in order) is no longer than its path, and
-together they form a tree spanning the root and those k targets. In every tree each non-root
-node's parent edge is at least its nearest-neighbour distance ``nn_j = min(r_j, min_{j' != j}
-|y_j - y_j'|)`` (``r_j = min_i d_ij``), and some child of the root costs its ``r_c``; the total
-movement is at most ``W (T - t)`` because only the visit's pair moves. So
-``T_k >= t + min_c [r_c + (sum of the k - 1 smallest nn_j, j != c)] / W``, and for k = |S| the
-exact minimum spanning tree of root + S may replace the sum. If the k-th visit is of j then
-``tau >= T_k`` too, so it collects at most ``c_jk = max over pairs of
-max(p_max R_j(max(T_k, A, B)), p_min R_j(max(T_k, A)))``. Any sequence assigns each target of S
-to one position, so the maximum-weight assignment (Hungarian method, exact) of ``c`` bounds the
-remainder; it never exceeds ``sum_j u_j`` (``c_jk <= u_j``).
-
-*Time.* The last visit of S happens no earlier than ``max_j E_j`` nor than ``t + MST(root + S) /
-W`` (the same tree argument with all of S), nor than the separation tree below.
-
-*Separation* (two vehicles of equal speed V; the argument of `bounds.timebound`, section 2).
-Let ``sigma = |x_1 - x_2|`` and let ``delta_k`` be the distance of the vehicle that did not lead
-the k-th visit of S from that visit's target when it ends. Then ``delta_k <= sigma``:
-
-- at the first visit the helper covers the lead's flight towards y, so
-  ``delta_1 = max(|x_b - y| - |x_a - y|, 0) <= |x_a - x_b|``;
-- if the same vehicle leads again it flies ``d``, and the other, within ``delta_{k-1} + d`` of
-  the new target, closes ``d``: ``delta_k <= delta_{k-1}``;
-- if the other leads, from ``q`` with ``|q - y_prev| = delta_{k-1}``, the previous lead closes
-  the same flight from ``y_prev``: ``delta_k <= |y_prev - y| - |q - y| <= delta_{k-1}``
-  (triangle inequality).
-
-So the lead of visit k >= 2 starts within ``sigma`` of the previous target,
-``V f_k >= max(|y_prev - y| - sigma, 0)``, and ``V f_1 >= r_{l_1}``: the first k visits end no
-earlier than ``t + P_k / V`` with ``P_k`` the length of a path root, ``l_1``, ..., ``l_k`` in the
-graph with root edges ``r_j`` and target edges ``max(|y_j - y_j'| - sigma, 0)``. A path is a
-tree, so ``P_k >= min_c [r_c + (the k - 1 smallest nn'_j, j != c)]`` with
-``nn'_j = min(r_j, min_{j'} max(|y_j - y_j'| - sigma, 0))``, and ``P_|S| >=`` the minimum
-spanning tree of that graph. Also, each target edge being at least ``|y_j - y_j'| - sigma``,
-``P_|S| >= min_j [r_j + H(S, j)] - (|S| - 1) sigma`` with ``H(S, j)`` the shortest Hamiltonian
-path through S starting at j (Held-Karp over subsets, computed once per search for N <= 17,
-`path_table`); it is the strongest of these when the vehicles are close (after a visit the
-helper reached, ``sigma = 0``). These raise ``T_k`` (positions) and the time bound. With unequal
-speeds a slower helper falls behind (``delta`` grows) and with M > 2 a holding vehicle can be
-anywhere, so the separation bounds are used for M = 2 with equal speeds only.
+A *state* is (vehicle positions, time, targets still to visit). `remaining_bound` bounds what it
+can still collect (per-target ceilings, then the maximum-weight assignment of targets to visit
+positions at their earliest times); `remaining_time` bounds its last visit's time (earliest
+arrivals, spanning trees, and for two vehicles of equal speed the separation trees and paths of
+`path_table`). The derivations are in docs/bounds.md, *Node bounds*.
 """
 
 from __future__ import annotations
@@ -71,7 +18,7 @@ import numpy as np
 from bounds.kernels.hungarian import hungarian_max
 from bounds.kernels.spanning_tree import root_tree_length, shifted_tree_length
 from bounds.model import KernelArrays
-from crh_opt.kernels import reward_scalar
+from crh_opt.model.scalars import reward_scalar
 
 INF = np.inf
 
@@ -233,7 +180,7 @@ def _reach(pos: np.ndarray, t: float, j: int, arrays: KernelArrays, dist: np.nda
 def _pair_ceiling(arrays: KernelArrays, j: int, t: float, dist: np.ndarray, tt: float) -> float:
     """Most target j can collect in a visit at ``tau >= tt`` from time ``t``.
 
-    The per-target ceiling of the module docstring with ``tt = -inf``, ``c_jk`` with
+    The per-target ceiling of docs/bounds.md, *Node bounds*, with ``tt = -inf``, ``c_jk`` with
     ``tt = T_k``; ``dist`` holds ``d_ij`` for every vehicle i.
     """
     best = 0.0
@@ -263,7 +210,7 @@ def _tree_prefix(rr: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int, shif
     """``out[k - 1] = min_c [r_c + (sum of the k - 1 smallest nn_j, j != c)]``, k = 1..nr.
 
     ``nn_j = max(min(r_j, min_{j'} |y_j - y_j'| - shift), 0)``: each non-root node's parent
-    edge in a tree over the root and k targets (module docstring; ``shift = 0`` for the
+    edge in a tree over the root and k targets (docs/bounds.md; ``shift = 0`` for the
     position times, the separation sigma for `_path_bounds`).
     """
     for k in range(nr):
@@ -295,14 +242,14 @@ def _tree_prefix(rr: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int, shif
 
 @nb.njit(cache=True)
 def _path_bounds(rr: np.ndarray, dtt: np.ndarray, idx: np.ndarray, nr: int, sigma: float,
-                 speed: float, t: float, tk: np.ndarray, nn: np.ndarray, pref: np.ndarray,
-                 rank: np.ndarray) -> None:
+                 speed: float, t: float, tk: np.ndarray, sc: Scratch) -> None:
     """Raise ``tk[k - 1]`` to ``t + min_c [r_c + (k - 1 smallest nn'_j, j != c)] / speed``.
 
-    The separation bound on the k-th visit's time (module docstring, *Separation*).
+    The separation bound on the k-th visit's time (docs/bounds.md, *Node bounds*,
+    *Separation*); the work rows come from ``sc``.
     """
     out = np.empty(nr)
-    _tree_prefix(rr, dtt, idx, nr, sigma, nn, pref, rank, out)
+    _tree_prefix(rr, dtt, idx, nr, sigma, sc.f[3], sc.f[4], sc.i[2], out)
     for k in range(nr):
         v = t + out[k] / speed
         if v > tk[k]:
@@ -314,7 +261,7 @@ def remaining_bound(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kern
                     use_assignment: int, sc: Scratch, cut: float = -INF) -> float:
     """Upper bound on what the state (pos, t, unvisited targets) can still collect.
 
-    See the module docstring for the derivation.
+    See docs/bounds.md, *Node bounds*, for the derivation.
 
     Parameters
     ----------
@@ -366,7 +313,7 @@ def remaining_bound(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kern
         total_u += best
     if use_assignment == 0 or nr < use_assignment or nr < 2 or total_u < cut:
         return total_u
-    # Position lower bounds T_k (module docstring).
+    # Position lower bounds T_k (docs/bounds.md, *Node bounds*, *Positions*).
     nn = sc_f[6]
     rank = sc.i[1]
     pref = sc_f[7]
@@ -382,9 +329,8 @@ def remaining_bound(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kern
         tk[nr - 1] = tm
     sigma = separation(pos, arrays)
     if sigma >= 0.0:
-        # The separation paths (module docstring), over one speed.
-        _path_bounds(rr, dtt, idx, nr, sigma, arrays.speeds[0], t, tk, sc_f[3], sc_f[4],
-                     sc.i[2])
+        # The separation paths (docs/bounds.md, *Node bounds*, *Separation*), over one speed.
+        _path_bounds(rr, dtt, idx, nr, sigma, arrays.speeds[0], t, tk, sc)
         ts = t + shifted_tree_length(rr, dtt, idx, nr, sigma, sc_f[9], sc.b) / arrays.speeds[0]
         if ts > tk[nr - 1]:
             tk[nr - 1] = ts
@@ -417,7 +363,7 @@ def remaining_bound(pos: np.ndarray, t: float, visited: np.ndarray, arrays: Kern
 @nb.njit(cache=True)
 def remaining_time(pos: np.ndarray, t: float, visited: np.ndarray, arrays: KernelArrays,
                    sc: Scratch, cut: float = INF) -> float:
-    """Lower bound on the last visit time from the state (module docstring, *Time*).
+    """Lower bound on the last visit time from the state (docs/bounds.md, *Node bounds*, *Time*).
 
     Parameters
     ----------

@@ -1,8 +1,8 @@
 """Compiled pricing of the route bound (`bounds.route`): region geometry and the labelling DP.
 
-The derivation of every number computed here is in the `bounds.route` docstring; this module only
-implements it. Layout of the label array ``val`` (and of ``pred``), shape ``(S, N, P, D, K)``
-with ``D = 2N + 4`` for two vehicles (`price`):
+The derivation of every number computed here is in docs/bounds.md, *The route bound*; this
+module only implements it. Layout of the label array ``val`` (and of ``pred``), shape
+``(S, N, P, D, K)`` with ``D = 2N + 4`` for two vehicles (`price`):
 
 - ``n``: the label is a walk of ``n + 1`` visits (the first ``n + 1`` visits of a sequence);
 - ``k``: its last target; ``q``: the ordered (lead, helper) pair of that visit (``pairs[q]``);
@@ -28,9 +28,13 @@ vehicles outside the pair (within ``rho_j`` of ``y_j``, unknown, at their start,
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
+
+if TYPE_CHECKING:
+    from bounds.route.problem import Labels, RouteProblem
 
 NEG = -np.inf
 # Every time lower bound is lowered by this relative amount before it is mapped to a slot, so
@@ -143,18 +147,18 @@ def _slot(t: float, g0: float, dt: float, kk: int) -> int:
 
 
 @nb.njit(cache=True, inline="always")
-def _offer(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, layer: int, k: int, q: int,
-           e: int, s: int, v: float, t: float, here: int) -> None:
-    """Offer a walk of value ``v`` and time lower bound ``t`` to a label.
+def _offer(labels: Labels, layer: int, k: int, q: int, e: int, s: int, v: float, t: float,
+           here: int) -> None:
+    """Offer a walk of value ``v`` and time lower bound ``t`` to the label (layer, k, q, e, s).
 
-    The label keeps the best value (and that walk's predecessor) and, separately, the earliest
-    time of every walk offered to it.
+    The label keeps the best value (and that walk's predecessor ``here``) and, separately, the
+    earliest time of every walk offered to it.
     """
-    if v > val[layer, k, q, e, s]:
-        val[layer, k, q, e, s] = v
-        pred[layer, k, q, e, s] = here
-    if t < tmin[layer, k, q, e, s]:
-        tmin[layer, k, q, e, s] = t
+    if v > labels.val[layer, k, q, e, s]:
+        labels.val[layer, k, q, e, s] = v
+        labels.pred[layer, k, q, e, s] = here
+    if t < labels.tmin[layer, k, q, e, s]:
+        labels.tmin[layer, k, q, e, s] = t
 
 
 @nb.njit(cache=True)
@@ -171,13 +175,15 @@ def _helper_time(th: float, tl: float, tl_exact: float, earliest: float) -> floa
 
 
 @nb.njit(cache=True)
-def _first_visits(val: np.ndarray, tmin: np.ndarray, lam: np.ndarray, first_g: np.ndarray,
-                  lead_t: np.ndarray, first_ok: np.ndarray, pos_t: np.ndarray,
-                  pairs: np.ndarray, g0: float, dt: float, kind_max: int, kind_min: int) -> None:
+def _first_visits(labels: Labels, lam: np.ndarray, problem: RouteProblem, kind_max: int,
+                  kind_min: int) -> None:
     """Fill layer 0 (values and earliest times): every first visit at its exact time.
 
     It goes to label kind ``kind_max`` (worth ``p_max``) or ``kind_min`` (worth ``p_min``).
     """
+    val, tmin = labels.val, labels.tmin
+    first_g, lead_t, first_ok = problem.first_g, problem.lead_t, problem.first_ok
+    pos_t, pairs, g0, dt = problem.pos_t, problem.pairs, problem.g0, problem.dt
     _ns, n, p, _d, kk = val.shape
     for k in range(n):
         for q in range(p):
@@ -227,63 +233,33 @@ def _best_label(val: np.ndarray, tail: np.ndarray) -> tuple[float, int, int]:
 
 
 @nb.njit(cache=True)
-def price(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndarray,
-          gmax: np.ndarray,
-          gmin: np.ndarray, first_g: np.ndarray, lead_t: np.ndarray, help_t: np.ndarray,
-          first_ok: np.ndarray,
-          pos_t: np.ndarray, dist: np.ndarray, rd: np.ndarray, fd: np.ndarray,
-          start_d: np.ndarray, speeds: np.ndarray,
-          pairs: np.ndarray, dstar: np.ndarray, g0: float, dt: float,
-          tail: np.ndarray) -> tuple[float, int, int]:
+def price(labels: Labels, lam: np.ndarray, tail: np.ndarray, problem: RouteProblem
+          ) -> tuple[float, int, int]:
     """Fill the label array of two vehicles for ``lam``; return the best Lagrangian walk value.
 
     Parameters
     ----------
-    val, pred, tmin : numpy.ndarray
-        Label values, predecessors and earliest times (the least visit-time lower bound over
-        the walks of each label, `bounds.route`), (S, N, P, D, K), overwritten.
+    labels : Labels
+        Label values ``val``, predecessors ``pred`` and earliest times ``tmin`` (the least
+        visit-time lower bound over the walks of each label), (S, N, P, D, K), overwritten.
     lam : numpy.ndarray
         Multipliers, (N,), >= 0.
-    gmax, gmin : numpy.ndarray
-        ``p_max R_k(G_s)`` and ``p_min R_k(G_s)`` per (target, pair, slot), (N, P, K).
-    first_g : numpy.ndarray
-        ``p_max R_k(t_1)`` and ``p_min R_k(t_1)`` of a first visit at its exact time ``t_1``,
-        (2, N, P).
-    lead_t : numpy.ndarray
-        ``A_ck = t0 + d_ck / V_c``, (M, N).
-    help_t : numpy.ndarray
-        ``B_qk = t0 + (d_dk - d*_kq) / V_d`` for the helper d of pair q, (N, P).
-    first_ok : numpy.ndarray
-        What a first visit of k by pair q can be worth: bit 1 p_max (``A >= B``), bit 2
-        p_min (``A <= B``), int64 (N, P).
-    pos_t : numpy.ndarray
-        Position times ``T_1..T_S``, (S,).
-    dist : numpy.ndarray
-        Target distances, (N, N).
-    rd : numpy.ndarray
-        Region distances (`region_distances`), (N, 2N + 2, N).
-    fd : numpy.ndarray
-        Distance from the helper's exact position after a first visit of k by pair q to
-        ``y_l``, (N, P, N).
-    speeds : numpy.ndarray
-        (M,).
-    pairs : numpy.ndarray
-        (P, 2).
-    start_d : numpy.ndarray
-        Start distances ``|x_i - y_j|``, (M, N).
-    dstar : numpy.ndarray
-        ``d*`` per (target, pair), (N, P).
-    g0, dt : float
-        The grid ``G_s = g0 + s dt``.
     tail : numpy.ndarray
         Bound on what the visits after the last layer can add, per slot, (K,) (zeros when the
         layers cover every visit).
+    problem : RouteProblem
+        The model's gains, times and distances (`bounds.route.problem.RouteProblem`).
 
     Returns
     -------
     tuple
         (best value over every label, max(0, .) not applied; its layer; its flat index).
     """
+    val, pred, tmin = labels
+    gmax, gmin, help_t, pos_t = problem.gmax, problem.gmin, problem.help_t, problem.pos_t
+    dist, rd, fd = problem.dist, problem.rd, problem.fd
+    lead_t, speeds, pairs, dstar = problem.lead_t, problem.speeds, problem.pairs, problem.dstar
+    g0, dt = problem.g0, problem.dt
     ns, n, p, d, kk = val.shape
     unknown = 2 * n + 1
     disk = 2 * n
@@ -293,8 +269,7 @@ def price(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndarray,
     pred[:] = -1
     tmin[:] = np.inf
     # First visits, from the start positions (exact times).
-    _first_visits(val, tmin, lam, first_g, lead_t, first_ok, pos_t, pairs, g0, dt, first_max,
-                  first_min)
+    _first_visits(labels, lam, problem, first_max, first_min)
     for layer in range(ns - 1):
         tnext = pos_t[layer + 1]
         for k in range(n):
@@ -340,8 +315,7 @@ def price(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndarray,
                                 tl = max(tl, lead_t[c, l_], tnext)
                                 s1 = _slot(tl, g0, dt, kk)
                                 v1 = v + gmin[l_, q2, s1] - lam_l
-                                _offer(val, pred, tmin, layer + 1, l_, q2, unknown, s1, v1, tl,
-                                       here)
+                                _offer(labels, layer + 1, l_, q2, unknown, s1, v1, tl, here)
                                 if h == a:
                                     th = t + (lkl - dstar[l_, q2]) / speeds[h]
                                     e2 = k
@@ -356,7 +330,7 @@ def price(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndarray,
                                     continue
                                 s2 = _slot(th, g0, dt, kk)
                                 v2 = v + gmax[l_, q2, s2] - lam_l
-                                _offer(val, pred, tmin, layer + 1, l_, q2, e2, s2, v2, th, here)
+                                _offer(labels, layer + 1, l_, q2, e2, s2, v2, th, here)
     return _best_label(val, tail)
 
 
@@ -428,8 +402,6 @@ def backtrack(pred: np.ndarray, layer: int, idx: int) -> np.ndarray:
     return out
 
 
-
-
 @nb.njit(cache=True, inline="always")
 def _merge(x: int, y: int, n: int) -> int:
     """One idle state true of two idle vehicles with states ``x`` and ``y`` (`price_idle`)."""
@@ -449,23 +421,22 @@ def _merge(x: int, y: int, n: int) -> int:
 
 
 @nb.njit(cache=True)
-def price_idle(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndarray,
-               gmax: np.ndarray,
-               gmin: np.ndarray, first_g: np.ndarray, lead_t: np.ndarray, help_t: np.ndarray,
-               first_ok: np.ndarray,
-               pos_t: np.ndarray, dist: np.ndarray, rd: np.ndarray, fd: np.ndarray,
-               start_d: np.ndarray, speeds: np.ndarray,
-               pairs: np.ndarray, dstar: np.ndarray, g0: float, dt: float,
-               tail: np.ndarray) -> tuple[float, int, int]:
+def price_idle(labels: Labels, lam: np.ndarray, tail: np.ndarray, problem: RouteProblem
+               ) -> tuple[float, int, int]:
     """`price` for M >= 3, with what is known of the idle vehicles in the label.
 
     Same arguments and result as `price`; the label array is (S, N, P, (2N + 4) NI, K) with
-    ``ef = e NI + i`` (derivation in the `bounds.route` docstring, *Idle vehicles*). ``e`` is
+    ``ef = e NI + i`` (derivation in docs/bounds.md, *The route bound*, *Idle vehicles*). ``e`` is
     the helper region, numbered as in `price`; ``i`` one fact true of every vehicle outside the
     pair: ``j < N`` within ``rho_j`` of ``y_j``, ``N`` unknown, ``N + 1`` at its start, and for
     M >= 4 (``NI = 2N + 2``; ``NI = N + 2`` for M = 3) ``N + 2 + j`` at its start or within
     ``rho_j`` of ``y_j``.
     """
+    val, pred, tmin = labels
+    gmax, gmin, help_t, pos_t = problem.gmax, problem.gmin, problem.help_t, problem.pos_t
+    dist, rd, fd, start_d = problem.dist, problem.rd, problem.fd, problem.start_d
+    lead_t, speeds, pairs, dstar = problem.lead_t, problem.speeds, problem.pairs, problem.dstar
+    g0, dt = problem.g0, problem.dt
     ns, n, p, d, kk = val.shape
     m = speeds.shape[0]
     ni = n + 2 if m == 3 else 2 * n + 2
@@ -480,8 +451,7 @@ def price_idle(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndar
     val[:] = NEG
     pred[:] = -1
     tmin[:] = np.inf
-    _first_visits(val, tmin, lam, first_g, lead_t, first_ok, pos_t, pairs, g0, dt,
-                  first_max * ni + fresh_i, first_min * ni + fresh_i)
+    _first_visits(labels, lam, problem, first_max * ni + fresh_i, first_min * ni + fresh_i)
     for layer in range(ns - 1):
         tnext = pos_t[layer + 1]
         for k in range(n):
@@ -567,7 +537,7 @@ def price_idle(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndar
                                 s1 = _slot(tl, g0, dt, kk)
                                 v1 = v + gmin[l_, q2, s1] - lam_l
                                 f1 = unknown_e * ni + i2
-                                _offer(val, pred, tmin, layer + 1, l_, q2, f1, s1, v1, tl, here)
+                                _offer(labels, layer + 1, l_, q2, f1, s1, v1, tl, here)
                                 if h == a:
                                     dh = lkl
                                     e2 = k
@@ -591,5 +561,5 @@ def price_idle(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndar
                                 s2 = _slot(th, g0, dt, kk)
                                 v2 = v + gmax[l_, q2, s2] - lam_l
                                 f2 = e2 * ni + i2
-                                _offer(val, pred, tmin, layer + 1, l_, q2, f2, s2, v2, th, here)
+                                _offer(labels, layer + 1, l_, q2, f2, s2, v2, th, here)
     return _best_label(val, tail)

@@ -1,6 +1,6 @@
 """Compiled pricing of the route bound for M >= 4 interchangeable vehicles (`bounds.route`).
 
-The derivation is in the `bounds.route` docstring, section *Interchangeable vehicles*; this
+The derivation is in docs/bounds.md, *The route bound*, *Interchangeable vehicles*; this
 module only implements it. Layout of ``val`` (and of ``pred`` and ``tmin``), shape
 ``(S, N, 1, D NM, K)``:
 
@@ -19,11 +19,15 @@ module only implements it. Layout of ``val`` (and of ``pred`` and ``tmin``), sha
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
 
 from bounds.kernels.route_dp import _best_label, _helper_time, _offer, _slot
+
+if TYPE_CHECKING:
+    from bounds.route.problem import Labels, PooledTables, RouteProblem
 
 NEG = -np.inf
 
@@ -59,45 +63,34 @@ def _code(y: np.ndarray, x: np.ndarray, r: int, binom: np.ndarray) -> int:
 
 
 @nb.njit(cache=True)
-def price_pooled(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.ndarray,
-                 gmax: np.ndarray, gmin: np.ndarray, first_g: np.ndarray,
-                 lead_t: np.ndarray, first_ok: np.ndarray, pos_t: np.ndarray,
-                 dist: np.ndarray, rd: np.ndarray, fd: np.ndarray, start_d: np.ndarray,
-                 speed: float, pairs: np.ndarray, dstar: np.ndarray, g0: float, dt: float,
-                 tail: np.ndarray, binom: np.ndarray, decode: np.ndarray,
-                 moved_lead: np.ndarray, moved_help: np.ndarray, ngpos: np.ndarray,
-                 memnext: np.ndarray) -> tuple[float, int, int]:
+def price_pooled(labels: Labels, lam: np.ndarray, tail: np.ndarray, problem: RouteProblem,
+                 tables: PooledTables) -> tuple[float, int, int]:
     """Fill the label array of M >= 4 interchangeable vehicles for ``lam``; best walk value.
 
     Parameters
     ----------
-    val, pred, tmin : numpy.ndarray
+    labels : Labels
         Label values, predecessors (flat index in the previous layer) and earliest times,
         (S, N, 1, D NM, K), overwritten.
-    lam, gmax, gmin, first_g, lead_t, first_ok, pos_t : numpy.ndarray
+    lam, tail : numpy.ndarray
         As in `bounds.kernels.route_dp.price`.
-    dist, rd, fd, start_d, pairs, dstar, g0, dt, tail : numpy.ndarray or float
-        As in `bounds.kernels.route_dp.price` (gains and ``d*`` are read at pair 0: every
-        pair has the same, the caller checks).
-    speed : float
-        The common speed.
-    binom : numpy.ndarray
-        Binomial coefficients ``C(a, b)``, int64.
-    decode : numpy.ndarray
-        The sorted fact tuple of each rank, int64 (D, M - 1).
-    moved_lead, moved_help : numpy.ndarray
-        Per mask of the vehicles at their start and target l: the least ``A_wl`` and ``t0 +
-        (|x_w - y_l| - d*_l) / V`` over the vehicles not in the mask, (2^M, N).
-    ngpos : numpy.ndarray
-        Position of l in the ng-neighbourhood of k, -1 if not in it, int64 (N, N).
-    memnext : numpy.ndarray
-        The memory at l after memory ``mem`` at k, int64 (N, NM, N).
+    problem : RouteProblem
+        As in `bounds.kernels.route_dp.price`; gains and ``d*`` are read at pair 0 and the
+        speed at vehicle 0 (every pair and vehicle has the same: the caller checks).
+    tables : PooledTables
+        The fact ranking, start-time and ng-memory tables (`bounds.route.problem.PooledTables`).
 
     Returns
     -------
     tuple
         (best value over every label, max(0, .) not applied; its layer; its flat index).
     """
+    val, pred, tmin = labels
+    gmax, gmin, first_g, lead_t = problem.gmax, problem.gmin, problem.first_g, problem.lead_t
+    first_ok, pos_t, dist, rd = problem.first_ok, problem.pos_t, problem.dist, problem.rd
+    fd, start_d, pairs, dstar = problem.fd, problem.start_d, problem.pairs, problem.dstar
+    g0, dt, speed = problem.g0, problem.dt, problem.speeds[0]
+    binom, decode, moved_lead, moved_help, ngpos, memnext = tables
     ns, n, _one, dtot, kk = val.shape
     nm = memnext.shape[1]
     m = start_d.shape[0]
@@ -261,7 +254,7 @@ def price_pooled(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.nd
                                 y[c] = unknown
                                 f1 = _code(y, x, r, binom) * nm + mem2
                                 v1 = v + gmin[l_, 0, s1] - lam_l
-                                _offer(val, pred, tmin, layer + 1, l_, 0, f1, s1, v1, tl, here)
+                                _offer(labels, layer + 1, l_, 0, f1, s1, v1, tl, here)
                                 th = t + ((dv[hi] - ds) / speed if dv[hi] >= 0.0 else 0.0)
                                 th = _helper_time(th, tl, tl_exact, ht[hi])
                                 if th < 0.0:
@@ -270,5 +263,5 @@ def price_pooled(val: np.ndarray, pred: np.ndarray, tmin: np.ndarray, lam: np.nd
                                 y[c] = l_
                                 f2 = _code(y, x, r, binom) * nm + mem2
                                 v2 = v + gmax[l_, 0, s2] - lam_l
-                                _offer(val, pred, tmin, layer + 1, l_, 0, f2, s2, v2, th, here)
+                                _offer(labels, layer + 1, l_, 0, f2, s2, v2, th, here)
     return _best_label(val, tail)

@@ -12,7 +12,7 @@ import numba as nb
 import numpy as np
 
 from bounds.model import KernelArrays
-from crh_opt.kernels import reward_scalar, step_probability_scalar
+from crh_opt.model.scalars import reward_scalar, step_probability_scalar
 
 
 @nb.njit(cache=True)

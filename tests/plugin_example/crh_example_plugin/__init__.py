@@ -7,7 +7,6 @@ on ``sys.path``. It depends on the core (``crh_opt``) only.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -15,13 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from crh_opt.controller import Decision
-from crh_opt.formulations import CONSISTENT
-from crh_opt.plugins import BoundSpec, PolicySpec
-from crh_opt.problem import PkProblem
-from crh_opt.scenario import Scenario
-from crh_opt.solving import SolveResult, SolverSpec, make_result
-from crh_opt.state import MissionState
+from crh_opt.crh.formulations import CONSISTENT
+from crh_opt.crh.problem import PkProblem
+from crh_opt.crh.solving import SolveResult, SolverSpec, make_result
+from crh_opt.model import Scenario
+from crh_opt.model.state import MissionState
+from crh_opt.sim import Decision, PolicySpec
+from crh_opt.workflow.bounding import BoundSpec
 
 
 @dataclass(frozen=True)
@@ -35,7 +34,7 @@ class TowardSolver:
     name = "toward"
 
     def solve(self, problem: PkProblem) -> SolveResult:
-        """Solve P_k by pointing at targets (`crh_opt.solving.Solver`)."""
+        """Solve P_k by pointing at targets (`crh_opt.crh.solving.Solver`)."""
         started = time.perf_counter()
         return make_result(problem, problem.toward_targets(), solver=self.name,
                            started=started, evaluations=1)
@@ -45,8 +44,8 @@ TOWARD = SolverSpec(TowardOptions, lambda options, rng: TowardSolver(),
                     "example plugin: head for the nearest target")
 
 # A formulation is a parameter set: derive one from a built-in.
-HALF_STEP = dataclasses.replace(CONSISTENT, name="half-step", action_fraction=0.25,
-                                description="example plugin: consistent J, h_k = H_k / 4")
+HALF_STEP = CONSISTENT.derive("half-step", action_fraction=0.25,
+                              description="example plugin: consistent J, h_k = H_k / 4")
 
 
 @dataclass(frozen=True)
@@ -105,7 +104,7 @@ class NearestPolicy:
         self.step = step
 
     def decide(self, state: MissionState) -> Decision:
-        """Head for the nearest target (`crh_opt.controller.Policy`)."""
+        """Head for the nearest target (`crh_opt.crh.controller.Policy`)."""
         headings = np.array(state.headings, dtype=float)
         y = self.scenario.target_positions[state.active]
         if not len(y) or not state.alive.any():

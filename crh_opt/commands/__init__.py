@@ -1,1 +1,0 @@
-"""Subcommands of ``crh-opt`` (one module each: ``configure(parser)`` and ``run(args)``)."""

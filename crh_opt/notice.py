@@ -1,0 +1,58 @@
+"""One line on stderr when something takes long: compiling kernels on a first run, say.
+
+`waiting` wraps a piece of work that is usually quick but can take long once (numba compiling
+kernels into its cache on the first run, which takes up to a minute): if the work is still
+running after `AFTER` seconds, one line naming it goes to stderr, so that a first run never
+looks like a hang. Nothing is printed for quick work, nothing ever goes to stdout (so
+``--json`` output stays clean), and each label is announced at most once per process.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import threading
+from collections.abc import Iterator
+
+AFTER = 2.0
+"""Seconds of work after which `waiting` says what it is waiting for."""
+
+_said: set[str] = set()
+_lock = threading.Lock()
+
+
+@contextlib.contextmanager
+def waiting(what: str, after: float = AFTER) -> Iterator[None]:
+    """Say ``crh-opt: WHAT ...`` on stderr if the block is still running after ``after`` s.
+
+    Parameters
+    ----------
+    what : str
+        What the block does, for the line (``"compiling the team kernels (first run only)"``).
+    after : float
+        Seconds before the line is printed.
+
+    Yields
+    ------
+    None
+        The block runs in the calling thread; a timer thread only prints.
+    """
+    with _lock:
+        if what in _said:
+            yield
+            return
+
+    def say() -> None:
+        with _lock:
+            if what in _said:
+                return
+            _said.add(what)
+        print(f"crh-opt: {what} ...", file=sys.stderr, flush=True)
+
+    timer = threading.Timer(after, say)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()

@@ -1,0 +1,113 @@
+"""The rollout objective of P_k, and the base policy's headings (docs/model.md, *Rollout*).
+
+`rollout_values` scores heading vectors: the expected reward captured while flying them for
+one step, as the simulator counts it, plus the plan's value from the state reached.
+`plan_headings` are the base policy's headings (every vehicle at its next visit), and
+`member_targets` says which target each vehicle flies to.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from crh_opt.notice import waiting
+from crh_opt.team import _kernels as kern
+from crh_opt.team.arrays import TeamArrays, as_int64_2d, normalized
+from crh_opt.team.plan import KERNELS_NOTICE, TeamPlan, routes_for
+
+
+def rollout_values(
+    arrays: TeamArrays,
+    teams: np.ndarray,
+    routes: np.ndarray,
+    headings: np.ndarray,
+    step: float,
+) -> np.ndarray:
+    """Score candidate heading vectors: captures during ``step`` plus the plan's continuation.
+
+    Parameters
+    ----------
+    arrays : TeamArrays
+        The problem at time t.
+    teams : numpy.ndarray
+        (K, b) local vehicle indices, -1 padded.
+    routes : numpy.ndarray
+        (K, L) the plan's routes, -1 padded.
+    headings : numpy.ndarray
+        (B, M) candidate headings in radians (or (M,) for one).
+    step : float
+        How long each candidate is flown, h >= 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        (B,) in-step expected reward plus `plan_value` from the reached state (module
+        docstring).
+    """
+    a = normalized(arrays)
+    t = as_int64_2d(teams)
+    r = routes_for(routes, t.shape[0], a.y.shape[0])
+    u = np.ascontiguousarray(np.atleast_2d(headings), dtype=np.float64)
+    if u.shape[1] != a.positions.shape[0]:
+        raise ValueError("headings must have one column per vehicle")
+    if not step >= 0.0:
+        raise ValueError("step must be >= 0")
+    with waiting(KERNELS_NOTICE):
+        return np.asarray(kern.rollout_kernel(a, t, r, u, float(step)))
+
+
+def plan_headings(
+    arrays: TeamArrays, plan: TeamPlan, fallback: ArrayLike | None = None
+) -> np.ndarray:
+    """Headings pointing every vehicle at the next target it is used for (`member_targets`).
+
+    Parameters
+    ----------
+    arrays : TeamArrays
+        The problem.
+    plan : TeamPlan
+        The plan.
+    fallback : array_like, optional
+        (M,) headings for vehicles without a next target (default 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        (M,) headings in radians.
+    """
+    m = arrays.positions.shape[0]
+    out = np.zeros(m) if fallback is None else np.array(fallback, dtype=float).reshape(m)
+    nxt = member_targets(arrays, plan)
+    for i in range(min(m, nxt.size)):
+        if nxt[i] >= 0:
+            d = np.asarray(arrays.y[nxt[i]], dtype=float) - arrays.positions[i]
+            out[i] = math.atan2(d[1], d[0])
+    return out
+
+
+def member_targets(arrays: TeamArrays, plan: TeamPlan) -> np.ndarray:
+    """The target each vehicle heads for next under the plan, -1 if none.
+
+    In a team of at most b_j members that is the team's next target (`TeamPlan.next_targets`);
+    a spare member of a larger team heads for the first target of the route it is used for
+    (the value model's spare rule).
+
+    Parameters
+    ----------
+    arrays : TeamArrays
+        The problem.
+    plan : TeamPlan
+        The plan.
+
+    Returns
+    -------
+    numpy.ndarray
+        (M,) int64 local target indices.
+    """
+    a = normalized(arrays)
+    t = as_int64_2d(plan.teams)
+    r = routes_for(plan.routes, t.shape[0], a.y.shape[0])
+    return np.asarray(kern.member_targets(a, t, r))
