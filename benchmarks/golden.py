@@ -106,8 +106,9 @@ def mission_rows(only: str | None = None) -> list[dict[str, Any]]:
             continue
         sc = scenario()
         for policy, formulation in methods:
-            form = formulation if policy == "crh" else "paper"
-            solver = (formulations[form].default_solver if policy == "crh" else "grid")
+            # A baseline's row names no CRH solver or formulation (as a sweep's does).
+            form = formulation if policy == "crh" else None
+            solver = formulations[form].default_solver if form is not None else None
             task = sweep.Task(solver=solver, formulation=form, policy=policy, **where)
             row = strip(sweep.run_task(task))
             result = crh_opt.simulate(sc, policy=policy, solver=solver, formulation=form,

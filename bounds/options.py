@@ -342,6 +342,85 @@ class RouteOptions:
             raise OptionError(f"{owner}: horizon must be >= 1, got {self.horizon!r}")
 
 
+
+# Nodes the exact search (`bounds.exact`) expands by default: every m2n4 and m2n8 mission is
+# proven within 800; at M = 3-4 with 8 targets 2,000 nodes take 1-3 minutes and leave 1-5 %.
+EXACT_NODES = 2_000
+EXACT_STRATEGIES = ("dfs", "best", "hybrid")
+
+
+@dataclass(frozen=True)
+class ExactOptions:
+    """Options of the ``exact`` method (`bounds.exact`), the simulator's optimum.
+
+    The bound is valid whatever the options and whenever the search stops; they trade time for
+    a smaller gap only.
+
+    Attributes
+    ----------
+    node_limit : int
+        Nodes the sequence search may expand (work, not time: runs are deterministic). A search
+        it stops reports ``node_limit`` with its (valid, looser) bound.
+    gap : float
+        Target relative gap ``bound / incumbent - 1`` in (0, 1); the search stops when proven.
+    time_limit : float or None
+        Opt-in wall-clock limit of the search, seconds (None: off). A search it stops says
+        ``time_limit ... not reproducible``.
+    leaf_boxes : int
+        SOCPs a leaf (one sequence's spatial branch and bound) may solve per helper assignment.
+    leaf_tol : float
+        Relative tolerance of a leaf, in (0, gap).
+    close_tail : float
+        A node whose future can add at most this fraction of the incumbent is solved as a leaf.
+    strategy : str
+        ``dfs`` (depth first, best child first: early incumbents), ``best`` (largest bound
+        first: the open bound falls fastest) or ``hybrid`` (dfs for half the node limit).
+    warm_start : bool
+        Start from the team formulation's capture sequence, solved as a leaf (it simulates the
+        mission once); only the search's speed depends on it.
+    max_table_mb : float
+        Refuse (``too_large``) missions whose future table (M <= 3: 2^N N T / 0.05 values)
+        would need more memory, megabytes.
+    max_targets : int
+        Refuse (``too_large``) missions with more targets, without searching (at most 62). At
+        M >= 4 the node bounds are loose at shallow depth, so larger missions end at the node
+        limit far from their optimum (each node costs O(N^2 M^2)).
+    """
+
+    node_limit: int = EXACT_NODES
+    gap: float = 1e-3
+    time_limit: float | None = None
+    leaf_boxes: int = 400
+    leaf_tol: float = 5e-5
+    close_tail: float = 2e-5
+    strategy: str = "dfs"
+    warm_start: bool = True
+    max_table_mb: float = 1024.0
+    max_targets: int = 12
+
+    def __post_init__(self) -> None:
+        owner = "bound exact"
+        positive_count(self.max_targets, "max_targets", owner)
+        if self.max_targets > 62:
+            raise OptionError(f"{owner}: max_targets must be at most 62, got {self.max_targets!r}")
+        object.__setattr__(self, "time_limit", optional_seconds(self.time_limit, "time_limit",
+                                                                owner))
+        positive_count(self.node_limit, "node_limit", owner)
+        positive_count(self.leaf_boxes, "leaf_boxes", owner)
+        for name, high in (("gap", 1.0), ("leaf_tol", self.gap), ("close_tail", 1.0),
+                           ("max_table_mb", math.inf)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    0.0 < value < high):
+                limit = "" if high == math.inf else f" and < {high:g}"
+                raise OptionError(f"{owner}: {name} must be a number > 0{limit}, got {value!r}")
+        if self.strategy not in EXACT_STRATEGIES:
+            raise OptionError(f"{owner}: strategy must be one of {', '.join(EXACT_STRATEGIES)}, "
+                              f"got {self.strategy!r}")
+        if not isinstance(self.warm_start, bool):
+            raise OptionError(f"{owner}: warm_start must be true or false, got "
+                              f"{self.warm_start!r}")
+
 def build(cls: type[T], values: Mapping[str, Any] | None, method: str) -> T:
     """Instantiate a method's options dataclass (`crh_opt.options.build_options`).
 

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from bounds.options import (
     AssignmentOptions,
     CertifiedOptions,
+    ExactOptions,
     ExhaustiveOptions,
     LPOptions,
     RouteOptions,
@@ -44,6 +45,14 @@ CERTIFIED_MODEL = ("the simulator's exact model: continuous g, capture on enteri
 CERTIFIED = BoundSpec(CertifiedOptions, "bounds.registry:certified",
                       "certified bound: Lagrangian over relaxed vehicle paths (column "
                       "generation, HiGHS)", CERTIFIED_MODEL, model="simulator")
+
+EXACT_MODEL = ("the simulator's exact model: continuous g, capture on entering the disk, any paths "
+               "at the vehicles' speeds; static targets present at t = 0, pairs, no failures or "
+               "joins (others unsupported); exact up to the proven gap")
+EXACT = BoundSpec(ExactOptions, "bounds.exact:exact",
+                  "exact optimum of the simulator: branch and bound over visit sequences and "
+                  "roles with SOCP leaves, and the best plan flown (small missions)",
+                  EXACT_MODEL, model="simulator")
 
 
 def _model(scenario: Any, shared: dict[str, Any]) -> Any:

@@ -36,18 +36,24 @@ def waiting(what: str, after: float = AFTER) -> Iterator[None]:
     ------
     None
         The block runs in the calling thread; a timer thread only prints.
+
+    Notes
+    -----
+    Only the first block of a label gets a timer: what can take long (a compile) happens once
+    per process, and a thread per call would cost the hot paths that wrap every P_k.
     """
     with _lock:
-        if what in _said:
-            yield
-            return
+        first = what not in _said
+        _said.add(what)  # announced, or known quick: no timer again
+    if not first:
+        yield
+        return
+    printed = threading.Event()
 
     def say() -> None:
-        with _lock:
-            if what in _said:
-                return
-            _said.add(what)
-        print(f"crh-opt: {what} ...", file=sys.stderr, flush=True)
+        if not printed.is_set():
+            printed.set()
+            print(f"crh-opt: {what} ...", file=sys.stderr, flush=True)
 
     timer = threading.Timer(after, say)
     timer.daemon = True

@@ -42,7 +42,14 @@ import numpy as np
 from crh_opt.crh.problem import PkProblem
 from crh_opt.notice import waiting
 from solvers.features import unsupported
-from solvers.kernels.factored import MAX_EXPONENT, ProductArrays, TableInputs, product, tables
+from solvers.kernels.factored import (
+    MAX_EXPONENT,
+    ProductArrays,
+    TableInputs,
+    pair_product,
+    product,
+    tables,
+)
 
 __all__ = ["MAX_EXPONENT", "SUPPORTED", "FactoredTerms", "factor_terms", "product_best",
            "warm_up"]
@@ -59,9 +66,10 @@ class FactoredTerms:
     angles : numpy.ndarray
         Candidate headings, (M, K): all vehicles share the candidate count K.
     arrays : ProductArrays
-        The tables the product kernel reads, indexed [vehicle, target, candidate] or
-        [lead, helper, target, candidate] (the candidate axis last, so the kernel's inner loop
-        is contiguous).
+        The tables the product kernel reads, indexed [vehicle, target, candidate] or by vehicle
+        pair, [lead, helper, target, candidate] (``glead``) or [helper, lead, target,
+        candidate] (``ghelp``, ``rwait``): the candidate axis last, so the kernel's inner loop
+        is contiguous.
     single_p_min : numpy.ndarray
         Probability of a capture without a helper, (N,) (the one-vehicle case).
     supported : bool
@@ -170,7 +178,10 @@ def product_best(
         return float(vals[k]), np.array([choice[0, k]]), total, vals if store else vals[:0]
     out = np.empty(total if store else 0)
     best_idx = np.zeros(m, dtype=np.int64)
-    value = product(choice, counts, terms.arrays, best_idx, out)
+    # The full M = 2 grid has a faster walk (the same values); NaN: it does not apply.
+    value = pair_product(choice, counts, terms.arrays, best_idx, out) if m == 2 else np.nan
+    if np.isnan(value):
+        value = product(choice, counts, terms.arrays, best_idx, out)
     return float(value), best_idx, total, out
 
 
@@ -191,9 +202,11 @@ def _warm_up() -> None:
     one = np.ones((2, 1, 2))
     pair = np.ones((2, 2, 1, 2))
     flat = np.ones((2, 2, 1))
-    product(np.zeros((2, 2), dtype=np.int64), np.full(2, 2, dtype=np.int64),
-            ProductArrays(one, one, one, one, np.zeros((2, 2)), pair, pair, pair, np.ones(2),
-                          flat, flat, flat, False),
-            np.zeros(2, dtype=np.int64), np.empty(0))
+    arrays = ProductArrays(one, one, one, one, np.zeros((2, 2)), pair, pair, pair, np.ones(2),
+                           flat, flat, flat, False)
+    full = np.tile(np.arange(2, dtype=np.int64), (2, 1))
+    for kernel in (product, pair_product):
+        kernel(full, np.full(2, 2, dtype=np.int64), arrays, np.zeros(2, dtype=np.int64),
+               np.empty(0))
     tables(TableInputs(np.zeros((2, 1, 2)), np.ones(2), np.zeros((1, 2)), np.zeros(1), 0.0,
                        np.ones(1), np.ones(1), np.ones(1) * 0.5, np.ones(1), flat, flat, False))

@@ -50,8 +50,12 @@ def make_doc(
             },
         ],
         "capture": {"d_star": 2.0, "p_max": 1.0, "p_min": 0.0, "decay": 2.0},
+        # The tests' missions are posed under the seed's rules unless they say otherwise (the
+        # toolkit's default is `recommended`; test_scenario checks that).
+        "controller": {"formulation": "paper"},
     }
-    doc.update(top)
+    controller = {**doc["controller"], **top.pop("controller", {})}
+    doc.update(top, controller=controller)
     return copy.deepcopy(doc)
 
 
@@ -127,3 +131,30 @@ def assert_clean_error(run: CliRun, *words: str) -> None:
     assert len(lines) == 1 and "Traceback" not in run.stderr, run.stderr
     for w in words:
         assert w in lines[0], lines[0]
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Before the xdist workers of a whole-suite run start, compile the kernels once
+    (`helpers.warm`: two processes, one kernel group each), so that the workers load them
+    instead of both compiling the same ones; targeted and single-process runs skip this."""
+    import subprocess
+    import sys
+    import time
+
+    numprocesses = getattr(config.option, "numprocesses", None)
+    if hasattr(config, "workerinput") or not numprocesses:
+        return
+    if config.args_source is not pytest.Config.ArgsSource.TESTPATHS and not all(
+            Path(a).resolve() == ROOT / "tests" for a in config.args):
+        return
+    started = time.perf_counter()
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(ROOT), str(ROOT / "tests"), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    procs = [subprocess.Popen([sys.executable, "-m", "helpers.warm", group], cwd=ROOT, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+             for group in ("team", "rest")]
+    failed = [err for p in procs for err in [p.communicate()[1]] if p.returncode]
+    took = time.perf_counter() - started
+    if took > 2.0 or failed:
+        note = " (a warm-up task failed; the tests will say why)" if failed else ""
+        sys.stderr.write(f"tests/conftest.py: kernels compiled or loaded in {took:.0f} s{note}\n")

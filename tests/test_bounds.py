@@ -81,6 +81,24 @@ def instances(seed: int, count: int, sizes: tuple[int, ...], vehicles: tuple[int
                              rich=rich)) for k in range(count)]
 
 
+Spec = tuple[int, int, tuple[int, ...], tuple[int, ...]]
+
+
+def scale(fast: list[Spec], full: list[Spec]) -> Any:
+    """Parametrize a randomised check over ``fast`` instance sets (the default run) and the
+    larger ``full`` ones (``-m slow``); each spec is `instances`' (seed, count, sizes, vehicles).
+    The seeds differ, so the slow run adds instances rather than repeating the fast ones."""
+    return pytest.mark.parametrize("specs", [
+        pytest.param(fast, id=f"{sum(c for _, c, _, _ in fast)}-instances"),
+        pytest.param(full, id=f"{sum(c for _, c, _, _ in full)}-instances",
+                     marks=pytest.mark.slow)])
+
+
+def instance_sets(specs: list[Spec]) -> list[Scenario]:
+    """The scenarios of every spec, in order."""
+    return [sc for spec in specs for sc in instances(*spec)]
+
+
 def reward_of(tg: Any, t: float) -> float:
     """Equation (2), written out."""
     if t <= tg.deadline:
@@ -182,12 +200,13 @@ def test_exhaustive_from_a_mid_mission_state() -> None:
         assert compute_bound(model, "assignment", FAST).bound >= best - TOL * (1 + best)
 
 
-@pytest.mark.slow
-def test_pruned_equals_plain_enumeration() -> None:
-    """Branch and bound never changes either result: 160 instances with N <= 6 (M = 2, 3)
-    against the kernel's plain enumeration (``prune=False``), which scores every sequence."""
-    scs = instances(7, 120, (2, 3, 4, 5, 6)) + instances(8, 40, (2, 3, 4), (3,))
-    for sc in scs:
+@scale([(9, 20, (2, 3, 4, 5, 6), (2,)), (10, 8, (2, 3, 4), (3,))],
+       [(7, 120, (2, 3, 4, 5, 6), (2,)), (8, 40, (2, 3, 4), (3,))])
+def test_pruned_equals_plain_enumeration(specs: list[Spec]) -> None:
+    """Branch and bound never changes either result: instances with N <= 6 (M = 2, 3; 28, or
+    160 in the slow run) against the kernel's plain enumeration (``prune=False``), which
+    scores every sequence."""
+    for sc in instance_sets(specs):
         pruned = compute_bound(sc, "exhaustive", FAST)
         plain = compute_bound(sc, "exhaustive", {**FAST, "prune": False})
         n, m = len(sc.targets), len(sc.vehicles)
@@ -256,15 +275,17 @@ def test_known_answer_two_targets() -> None:
 # -- validity of the relaxations and the time bound ------------------------------------------
 
 
-@pytest.mark.slow
-def test_relaxations_bound_the_exhaustive_optimum() -> None:
-    """On 300 seeded instances (N <= 8, M = 2..4, rich capture parameters): assignment and lp
-    are >= the exhaustive optimum, lp <= assignment (it only adds rows), the time lower bound
-    <= min_completion_time, and every feasible value <= the optimum."""
-    scs = (instances(21, 180, (1, 2, 3, 4, 5, 6, 7, 8)) + instances(22, 80, (2, 3, 4, 5), (3,))
-           + instances(23, 40, (2, 3, 4), (4,)))
+@scale([(24, 32, (1, 2, 3, 4, 5, 6, 7, 8), (2,)), (25, 12, (2, 3, 4, 5), (3,)),
+        (26, 6, (2, 3, 4), (4,))],
+       [(21, 180, (1, 2, 3, 4, 5, 6, 7, 8), (2,)), (22, 80, (2, 3, 4, 5), (3,)),
+        (23, 40, (2, 3, 4), (4,))])
+def test_relaxations_bound_the_exhaustive_optimum(specs: list[Spec]) -> None:
+    """On seeded instances (N <= 8, M = 2..4, rich capture parameters; 50, or 300 in the slow
+    run): assignment and lp are >= the exhaustive optimum, lp <= assignment (it only adds
+    rows), the time lower bound <= min_completion_time, and every feasible value <= the
+    optimum."""
     tighter = 0
-    for sc in scs:
+    for sc in instance_sets(specs):
         # The route bound is tried against the exact optimum in test_route_bound.
         shared: dict[str, Any] = {}
         ex, asg, lp = (compute_bound(sc, name, FAST, shared)
@@ -280,11 +301,13 @@ def test_relaxations_bound_the_exhaustive_optimum() -> None:
     assert tighter > 0  # the pair rows do bind on some instances
 
 
-def test_lp_without_pairs_equals_assignment() -> None:
+@scale([(33, 10, (3, 6, 9, 12, 20), (2,)), (34, 2, (40,), (3,))],
+       [(31, 50, (3, 6, 9, 12, 20), (2,)), (32, 10, (40,), (3,))])
+def test_lp_without_pairs_equals_assignment(specs: list[Spec]) -> None:
     """Cross-check: without pair rows the LP is totally unimodular and equals the assignment
-    bound (module docstring of bounds.lp), on 60 instances up to N = 40."""
-    scs = instances(31, 50, (3, 6, 9, 12, 20)) + instances(32, 10, (40,), (3,))
-    for sc in scs:
+    bound (module docstring of bounds.lp), on instances up to N = 40 (12, or 60 in the slow
+    run)."""
+    for sc in instance_sets(specs):
         model = step_model(sc)
         shared: dict[str, Any] = {}
         asg = compute_bound(model, "assignment", FAST, shared)
@@ -310,13 +333,15 @@ def test_lp_is_tighter_when_two_valuable_targets_need_one_vehicle() -> None:
     assert lp.bound < asg.bound - 1.0
 
 
-@pytest.mark.slow
-def test_node_bounds_hold_from_mid_sequence_states() -> None:
+@scale([(44, 20, (3, 4, 5, 6), (2,)), (45, 8, (3, 4, 5), (3,))],
+       [(42, 120, (3, 4, 5, 6), (2,)), (43, 40, (3, 4, 5), (3,))])
+def test_node_bounds_hold_from_mid_sequence_states(specs: list[Spec]) -> None:
     """The kernels' node bounds, evaluated at states reached after a random prefix (helpers
     stopped part-way), bound every completion: reward ceiling >= best completion value, time
-    bound <= fastest completion (enumerating every completion of the remaining targets)."""
-    rng = np.random.default_rng(41)
-    for sc in instances(42, 120, (3, 4, 5, 6)) + instances(43, 40, (3, 4, 5), (3,)):
+    bound <= fastest completion (enumerating every completion of the remaining targets;
+    28 instances, or 160 in the slow run)."""
+    rng = np.random.default_rng(specs[0][0] - 1)
+    for sc in instance_sets(specs):
         model = step_model(sc)
         arr = model.kernel_arrays()
         pairs = arr.pairs

@@ -6,6 +6,7 @@ smaller rotation over the families and controllers, a known answer, and its refu
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -21,8 +22,17 @@ from crh_opt.workflow.families import FAMILIES
 CONTROLLERS = [("crh", "paper", "grid"), ("crh", "recommended", None), ("crh", "team", None),
                ("crh", "lookahead", None), ("crh", "paper", "multistart"),
                ("routing", None, None)]
+# Vanishing targets and joining vehicles at 3 vehicles and 6 targets (the m3n6 families'
+# size), so that the default run meets every feature quickly; the m4n16 families run with
+# ``-m slow``.
+SMALL = {
+    f"m3n6-{kind}": dataclasses.replace(FAMILIES[f"m4n16-{kind}"], name=f"m3n6-{kind}",
+                                        vehicles=3, targets=6, area=FAMILIES["m3n6-failures"].area,
+                                        mission_time=150.0, **extra)
+    for kind, extra in (("vanishing", {}), ("joining", {"joining": 1}))}
 FAMILIES_TRIED = ["m2n1", "m2n4", "m2n6-emerging", "m3n6-failures", "m3n6-emerging-failures",
-                  "m4n16-vanishing", "m4n16-joining"]
+                  *SMALL, *[pytest.param(f, marks=pytest.mark.slow)
+                            for f in ("m4n16-vanishing", "m4n16-joining")]]
 
 
 @pytest.mark.parametrize("family", FAMILIES_TRIED)
@@ -33,7 +43,7 @@ def test_no_controller_exceeds_the_certified_bound(family: str) -> None:
     are `benchmarks.bench_certified`'s (thousands of missions)."""
     per_mission = len(CONTROLLERS) // 3
     for seed in range(3):
-        sc = FAMILIES[family].generate(seed)
+        sc = (SMALL.get(family) or FAMILIES[family]).generate(seed)
         b = compute_bound(sc, "certified")
         assert b.ok, b.status
         for policy, formulation, solver in CONTROLLERS[seed * per_mission:

@@ -243,3 +243,22 @@ def test_validate_names_the_mission_model_and_warns_of_impossible_teams(
     assert "3 targets (0 emerging, 1 moving, 1 vanishing, teams: 1 need 3, 1 need 5)" in first
     assert rest == [f"{path}: warning: target t1 needs 5 vehicles and the mission has only 3: "
                     "it can only be visited, at p_min"]
+
+
+def test_rows_count_visits_and_captures_apart() -> None:
+    """A target whose team can never form is visited at p = 0: a visit, not a capture."""
+    from conftest import target, vehicle
+
+    import crh_opt
+    from crh_opt.workflow.metrics import mission_metrics
+
+    doc = make_doc(vehicles=[vehicle("v1", 0, 0), vehicle("v2", 0, 4)],
+                   # t1 lies on v2's way to t2: flown through, so visited, at p = 0.
+                   targets=[target("t1", 4, 4, team_size=5, size=0.5), target("t2", 8, 4)],
+                   capture={"d_star": 2.0, "p_max": 0.8, "p_min": 0.0, "decay": 2.0})
+    res = crh_opt.simulate(crh_opt.parse(doc))
+    m = mission_metrics(res)
+    assert m["visited"] == len(res.captures) == 2
+    assert m["visits_possible"] == 1
+    assert m["expected_captures"] == pytest.approx(
+        sum(c.probability for c in res.captures)) and m["expected_captures"] <= 0.8 + 1e-12

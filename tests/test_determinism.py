@@ -63,15 +63,22 @@ def supported_formulation(solver: str) -> str:
     return next(f for f in FORMULATIONS if spec.supports(get_formulation(f)))
 
 
-@pytest.mark.parametrize("solver", list(SOLVERS))
-def test_solver_is_deterministic(solver: str) -> None:
+# Differential evolution takes about 0.1 s a step at m4n16: 12 steps by default (its seeded
+# draws start at the first step), the full CRH_STEPS in the slow run.
+SLOW_SOLVERS = {"scipy-de": 12}
+
+
+@pytest.mark.parametrize(("solver", "steps"), [
+    *[(s, SLOW_SOLVERS.get(s, CRH_STEPS)) for s in SOLVERS],
+    *[pytest.param(s, CRH_STEPS, marks=pytest.mark.slow) for s in SLOW_SOLVERS if s in SOLVERS]])
+def test_solver_is_deterministic(solver: str, steps: int) -> None:
     """CRH with each solver (seeded ones included) flies the same mission twice."""
     sc = mission("m4n16")
     form = supported_formulation(solver)
 
     def run() -> str:
         return crh_opt.simulate(sc, solver=solver, formulation=form, seed=SEED,
-                                control=RunControl(max_steps=CRH_STEPS)).to_json(timing=False)
+                                control=RunControl(max_steps=steps)).to_json(timing=False)
 
     first, second = twice(run)
     assert first == second

@@ -67,9 +67,20 @@ RECORDED: dict[str, tuple[str, str]] = {
 NEW = ("m4n16-moving", "m4n16-moving-known", "m6n16-b3", "m4n16-vanishing", "m4n16-joining")
 
 
+def _old_default(doc: dict[str, Any]) -> dict[str, Any]:
+    assert doc["controller"]["formulation"] == "recommended"
+    doc["controller"]["formulation"] = "paper"
+    return doc
+
+
 def docs_digest(family: Family) -> str:
-    """The recorded digest's recipe: every SEEDS member's ``to_dict``, canonical JSON."""
-    docs = {str(s): family.generate(s).to_dict() for s in SEEDS}
+    """The recorded digest's recipe: every SEEDS member's ``to_dict``, canonical JSON.
+
+    The digests were recorded when a mission that named no formulation got ``paper``; the
+    default is ``recommended`` now, on purpose, so the recipe puts the old default back and
+    checks that nothing else of the missions changed.
+    """
+    docs = {str(s): _old_default(family.generate(s).to_dict()) for s in SEEDS}
     return hashlib.sha256(json.dumps(docs, sort_keys=True).encode()).hexdigest()[:16]
 
 

@@ -87,11 +87,8 @@ def _run(*argv: str) -> tuple[int, str]:
     return code, err.getvalue()
 
 
-@pytest.mark.slow
-@settings(max_examples=1200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(malformed())
-def test_malformed_scenarios_get_exit_2_and_one_line(data: bytes) -> None:
-    """Every malformed file: exit 2, exactly one stderr line naming the file, no traceback."""
+def check_malformed(data: bytes) -> None:
+    """A malformed file: exit 2, exactly one stderr line naming the file, no traceback."""
     path = TMP / "case.json"
     path.write_bytes(data)
     code, err = _run("validate", str(path))
@@ -99,6 +96,23 @@ def test_malformed_scenarios_get_exit_2_and_one_line(data: bytes) -> None:
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("crh-opt: error:") and "case.json" in lines[0]
     assert "Traceback" not in err
+
+
+# 150 examples draw each of the 11 kinds of malformation about 14 times; the 1200-example run
+# (``-m slow``) goes after rarer combinations of kind, base document and field.
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(malformed())
+def test_malformed_scenarios_get_exit_2_and_one_line(data: bytes) -> None:
+    """Every malformed file: exit 2, exactly one stderr line naming the file, no traceback."""
+    check_malformed(data)
+
+
+@pytest.mark.slow
+@settings(max_examples=1200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(malformed())
+def test_malformed_scenarios_get_exit_2_and_one_line_at_length(data: bytes) -> None:
+    """The same on 1200 malformed files."""
+    check_malformed(data)
 
 
 def test_mutated_shipped_scenarios_through_simulate() -> None:
@@ -148,7 +162,7 @@ def valid_scenarios(draw: st.DrawFn) -> dict[str, Any]:
 def test_valid_random_scenarios_simulate_to_a_finite_end(doc: dict[str, Any]) -> None:
     """Any valid scenario ends (at T or earlier) with finite numbers and consistent captures."""
     sc = parse(doc)
-    res = simulate(sc, solver_options={"resolution": 12})
+    res = simulate(sc, solver_options={"resolution": 12}, formulation="paper")
     assert res.end_reason in ("mission_time", "all_targets_visited", "no_vehicles")
     assert 0.0 <= res.end_time <= sc.mission_time
     json.loads(res.to_json())  # serialisable without NaN or infinity

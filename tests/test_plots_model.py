@@ -123,8 +123,8 @@ def test_vanished_target_uses_the_vanished_style() -> None:
 
 
 def test_joining_vehicle_line_starts_at_its_join_position() -> None:
-    """A vehicle joining at t = 4 has no trajectory row until after it joined; its line starts
-    at its join position, then follows its recorded rows, with a "joins" note."""
+    """A vehicle joining at t = 4 is first recorded at its join instant, where it joined; its
+    line is its recorded rows from there, with a "joins" note."""
     sc, res = fly(make_doc(vehicles=[vehicle("v1", 0, 0), vehicle("v2", 0, 1, appears_at=4.0)],
                            targets=[target("t1", 10, 0)]), [0.0, 0.0])
     assert res.joins == {"v2": 4.0}
@@ -132,9 +132,9 @@ def test_joining_vehicle_line_starts_at_its_join_position() -> None:
     (line,) = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "vehicle v2"]
     xy = line_xy(line)
     recorded = [row[1] for row in res.positions if row[1] is not None]
-    assert xy[0].tolist() == [0.0, 1.0]
-    assert xy[1:].tolist() == [list(p) for p in recorded]
-    assert recorded[0][0] > 0.0  # the first recorded row is after the vehicle has moved
+    assert xy.tolist() == [list(p) for p in recorded]
+    assert list(recorded[0]) == [0.0, 1.0]  # the join instant's row
+    assert res.times[[row[1] for row in res.positions].index(recorded[0])] == 4.0
     assert line_xy(by_gid(fig, "join:v2")).tolist() == [[0.0, 1.0]]
     assert "joins t=4" in annotations(fig)
 
@@ -206,9 +206,9 @@ def test_plain_scenario_gets_none_of_the_new_artists() -> None:
 
 
 def test_positions_at_places_a_joining_vehicle_at_its_join_point() -> None:
-    """Given the scenario, a joining vehicle is absent before its join time, at its join
-    position then, and moves on linearly to its first recorded row; without the scenario it
-    shows from that row on, as before."""
+    """A joining vehicle is absent before its join time, at its join position then, and moves
+    on linearly to its next recorded row; the result's own join row gives the same without
+    the scenario."""
     sc, res = fly(make_doc(vehicles=[vehicle("v1", 0, 0), vehicle("v2", 0, 1, appears_at=4.0)],
                            targets=[target("t1", 10, 0)]), [0.0, 0.0])
     assert np.isnan(positions_at(res, 3.9, sc)[1]).all()
@@ -216,7 +216,8 @@ def test_positions_at_places_a_joining_vehicle_at_its_join_point() -> None:
     t1 = res.times[res.times.index(4.0) + 1]
     mid = 0.5 * (4.0 + t1)
     assert positions_at(res, mid, sc)[1] == pytest.approx([mid - 4.0, 1.0], abs=1e-12)
-    assert np.isnan(positions_at(res, mid)[1]).all()
+    assert positions_at(res, mid)[1] == pytest.approx([mid - 4.0, 1.0], abs=1e-12)
+    assert np.isnan(positions_at(res, 3.9)[1]).all()
     assert positions_at(res, mid)[0] == pytest.approx(positions_at(res, mid, sc)[0])
 
 

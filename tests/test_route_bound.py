@@ -26,6 +26,15 @@ DATA = Path(__file__).parent / "data"
 FAST = RouteOptions(slots=48, max_iterations=6)
 
 
+def chunks(fast: list[tuple[int, int]], full: list[tuple[int, int]]) -> Any:
+    """Parametrize a randomised check over (chunk, count) pairs: ``fast`` ones run by default,
+    ``full`` ones with ``-m slow``. A chunk seeds its own generator and the fast chunks are not
+    among the full ones, so the slow run adds instances rather than repeating them."""
+    return pytest.mark.parametrize(("chunk", "count"), [
+        *[pytest.param(c, n, id=f"{c}-{n}") for c, n in fast],
+        *[pytest.param(c, n, id=f"{c}-{n}", marks=pytest.mark.slow) for c, n in full]])
+
+
 @pytest.fixture(scope="module", autouse=True)
 def _compiled() -> None:
     """Compile (or load) the kernels once, outside every test's own work."""
@@ -79,14 +88,15 @@ def random_model(rng: np.random.Generator, n: int, m: int) -> Any:
     return step_model(sc)
 
 
-@pytest.mark.parametrize("chunk", range(2))
-def test_never_below_exact_optimum(chunk: int) -> None:
-    """On 160 random small instances (N <= 7, M = 2 and 3; unequal speeds, t0 > 0, per-pair
-    capture overrides, p_min > 0, clustered targets) the route bound is at least the exact
-    optimum of the exhaustive search, both with the small test grid and with defaults."""
+@chunks([(4, 30)], [(0, 80), (1, 80)])
+def test_never_below_exact_optimum(chunk: int, count: int) -> None:
+    """On random small instances (N <= 7, M = 2 and 3; unequal speeds, t0 > 0, per-pair
+    capture overrides, p_min > 0, clustered targets; 30, and 160 more in the slow run) the
+    route bound is at least the exact optimum of the exhaustive search, both with the small
+    test grid and with defaults."""
     rng = np.random.default_rng(1000 + chunk)
     checked = 0
-    for k in range(80):
+    for k in range(count):
         m = 2 if k % 3 else 3
         n = int(rng.integers(1, 8 if m == 2 else 7))
         model = random_model(rng, n, m)
@@ -105,7 +115,7 @@ def test_never_below_exact_optimum(chunk: int) -> None:
             assert value * (1 + 1e-9) + 1e-9 >= exact.bound, (chunk, k, value, exact.bound)
         assert res.bound <= res.info["assignment_bound"]
         checked += 1
-    assert checked == 80
+    assert checked == count
 
 
 
@@ -124,17 +134,17 @@ def assert_dp_at_least_exact(model: Any, opts: RouteOptions, tag: tuple[int, ...
         assert value * (1 + 1e-9) + 1e-9 >= exact.bound, (tag, value, exact.bound)
 
 
-@pytest.mark.parametrize("chunk", [0, 2])
-def test_idle_vehicles_never_below_exact_optimum(chunk: int) -> None:
-    """M >= 3, where the labels track the vehicles outside the pair: on 80 random instances
-    (30 with M = 3 and N = 5 to 8, where pairs rotate through several visits; 50 with M = 4
-    and 5, N = 3 to 5, most with unequal speeds, where idle facts are merged) the route bound,
-    and every round of it, is at least the exact optimum. On this coarse grid a wrong
-    idle-vehicle rule seldom shows: `test_idle_vehicles_known_answers` pins those found so far,
-    at the default grid."""
+@chunks([(1, 6), (3, 14)], [(0, 30), (2, 50)])
+def test_idle_vehicles_never_below_exact_optimum(chunk: int, count: int) -> None:
+    """M >= 3, where the labels track the vehicles outside the pair: on random instances
+    (chunks 0, 1: M = 3 and N = 5 to 8, where pairs rotate through several visits; chunks 2,
+    3: M = 4 and 5, N = 3 to 5, most with unequal speeds, where idle facts are merged; 20,
+    and 80 more in the slow run) the route bound, and every round of it, is at least the
+    exact optimum. On this coarse grid a wrong idle-vehicle rule seldom shows:
+    `test_idle_vehicles_known_answers` pins those found so far, at the default grid."""
     rng = np.random.default_rng(2000 + chunk)
     opts = RouteOptions(slots=48, max_iterations=6, max_vehicles=5)
-    for k in range(30 if chunk < 2 else 50):
+    for k in range(count):
         m = 3 if chunk < 2 else 4 + k % 2
         n = int(rng.integers(5, 9) if m == 3 else rng.integers(3, 6))
         assert_dp_at_least_exact(random_model(rng, n, m), opts, (chunk, k, m, n))
@@ -155,14 +165,15 @@ def interchangeable_model(rng: np.random.Generator, n: int, m: int) -> Any:
     return step_model(sc)
 
 
-@pytest.mark.parametrize("chunk", range(2))
-def test_interchangeable_vehicles_never_below_exact_optimum(chunk: int) -> None:
+@chunks([(2, 12)], [(0, 40), (1, 40)])
+def test_interchangeable_vehicles_never_below_exact_optimum(chunk: int, count: int) -> None:
     """M = 4 to 6 vehicles of one speed (`bounds.route.pooled`: moved vehicles are pooled as
-    a multiset of facts, ng-route memory, earliest times per label): on 80 random instances
-    with N = 3 to 6 (M = 4), 3 to 5 (M = 5) and 3 to 4 (M = 6), ng_size 1 to 4, the route
-    bound, and every round of it, is at least the exact optimum."""
+    a multiset of facts, ng-route memory, earliest times per label): on random instances
+    with N = 3 to 6 (M = 4), 3 to 5 (M = 5) and 3 to 4 (M = 6), ng_size 1 to 4 (12, every
+    pairing of M and ng_size once, and 80 more in the slow run), the route bound, and every
+    round of it, is at least the exact optimum."""
     rng = np.random.default_rng(3000 + chunk)
-    for k in range(40):
+    for k in range(count):
         m = 4 + k % 3
         n = int(rng.integers(3, 7 if m == 4 else 6 if m == 5 else 5))
         model = interchangeable_model(rng, n, m)

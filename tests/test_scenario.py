@@ -163,3 +163,13 @@ def test_shipped_scenario_loads_with_every_entry_point_hidden() -> None:
                           check=False)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["paper_fig3", "0"]  # loaded, and truly no entry point seen
+
+
+def test_a_mission_that_names_no_formulation_gets_recommended() -> None:
+    """The default is the toolkit's best; the shipped paper scenarios name `paper` themselves."""
+    doc = make_doc()
+    del doc["controller"]
+    assert parse(doc).controller.formulation == "recommended"
+    root = Path(__file__).resolve().parents[1] / "scenarios"
+    for name in ("paper_fig3", "paper_fig4", *(f"table1_case{k}" for k in range(1, 6))):
+        assert load_scenario(root / f"{name}.json").controller.formulation == "paper", name

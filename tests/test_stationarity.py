@@ -3,7 +3,7 @@
 Setting: M = 2, N = 1, equal speeds (Assumption 1), p_max = 1 and one d* (Assumption 2),
 h_k = H_k (Assumption 3), the paper's J. Lemma 1 concerns the *optimal* headings of P_k, so the
 controller is driven here by an exact P_k oracle for this case (derived below), and the property
-is checked on at least 1000 hypothesis-generated missions.
+is checked on 100 hypothesis-generated missions (1000 in the slow run, ``-m slow``).
 
 The oracle. With equal speeds V and H = d_1 / V (vehicle 1 the closer), J depends on the
 projected distances only: with r_a <= r_b the lead's and helper's distances at t_k + H,
@@ -119,10 +119,7 @@ def missions(draw: st.DrawFn) -> dict:
     }
 
 
-@pytest.mark.slow
-@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(missions())
-def test_lemma1_and_theorem1(doc: dict) -> None:
+def check_lemma1_and_theorem1(doc: dict) -> None:
     """Each non-visiting step drops the gap by more than s_1; the target is reached in time."""
     sc = parse(doc)
     y = np.array(sc.targets[0].position)
@@ -144,3 +141,18 @@ def test_lemma1_and_theorem1(doc: dict) -> None:
         assert after < before - s + tol, (k, before, after, s)
     allowed = math.floor(gaps[0] / s) + 1
     assert len(res.steps) <= allowed, (len(res.steps), allowed)
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(missions())
+def test_lemma1_and_theorem1(doc: dict) -> None:
+    """Lemma 1 and Theorem 1 on 100 missions (1000 with ``-m slow``, below)."""
+    check_lemma1_and_theorem1(doc)
+
+
+@pytest.mark.slow
+@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(missions())
+def test_lemma1_and_theorem1_on_1000_missions(doc: dict) -> None:
+    """Lemma 1 and Theorem 1 on the module docstring's 1000 missions."""
+    check_lemma1_and_theorem1(doc)

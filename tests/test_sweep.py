@@ -34,7 +34,8 @@ def dask_test(test: Callable[..., None]) -> Callable[..., None]:
 
 def _sweep_cmd(out: Path, seeds: str) -> list[str]:
     return [sys.executable, "-m", "crh_opt", "sweep", "--family", "m2n4", "--seeds", seeds,
-            "--workers", "0", "--solver-opt", "resolution=12", "--no-progress",
+            "--workers", "0", "--solver-opt", "resolution=12", "--formulation", "paper",
+            "--no-progress",
             "--out", str(out)]
 
 
@@ -73,7 +74,7 @@ def test_sigkill_midway_then_resume_loses_and_duplicates_nothing(tmp_path: Path)
 def test_torn_last_line_is_rerun(tmp_path: Path) -> None:
     """A partial trailing line (a kill inside a write) is dropped and its task rerun."""
     out = tmp_path / "s.jsonl"
-    tasks = expand(["m2n1"], range(3), solver_options=FAST)
+    tasks = expand(["m2n1"], range(3), formulations=["paper"], solver_options=FAST)
     run_sweep(tasks[:2], out, workers=0, progress=False)
     with out.open("ab") as fh:
         fh.write(b'{"key": "torn')
@@ -164,7 +165,7 @@ def test_rows_of_other_code_are_rerun_not_reused(tmp_path: Path,
     import crh_opt.workflow.sweep as sweep
 
     out = tmp_path / "s.jsonl"
-    tasks = expand(["m2n1"], range(2), solver_options=FAST)
+    tasks = expand(["m2n1"], range(2), formulations=["paper"], solver_options=FAST)
     first = run_sweep(tasks, out, workers=0, progress=False)
     again = run_sweep(tasks, out, workers=0, progress=False)
     assert (first.ran, again.skipped, again.ran) == (2, 2, 0)
@@ -181,7 +182,8 @@ def test_dask_worker_killed_midway_has_its_tasks_retried(tmp_path: Path) -> None
     from dask.distributed import Client, LocalCluster
 
     out = tmp_path / "dask.jsonl"
-    tasks = expand(["m2n4"], range(10), solver_options={"resolution": "36"})
+    tasks = expand(["m2n4"], range(10), formulations=["paper"],
+                   solver_options={"resolution": "36"})
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=":0") as cluster, Client(cluster) as client:
         pids = list(client.run(os.getpid).values())
@@ -270,7 +272,7 @@ def test_an_unreachable_scheduler_is_one_line_and_writes_nothing(
 def test_the_progress_bar_is_drawn_only_on_a_terminal(tmp_path: Path, cli: Any) -> None:
     """Redirected stderr (a log file, a pipe) gets no progress bar: only the summary line."""
     run = cli("sweep", "--family", "m2n1", "--seeds", "0:2", "--out", str(tmp_path / "r.jsonl"),
-              "--workers", "0", "--solver-opt", "resolution=12")
+              "--workers", "0", "--solver-opt", "resolution=12", "--formulation", "paper")
     assert run.returncode == 0, run.stderr
     assert "mission" not in run.stderr and "%|" not in run.stderr, run.stderr
     assert "sweep: 2 tasks" in run.stdout

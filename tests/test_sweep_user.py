@@ -28,6 +28,8 @@ from crh_opt.workflow.tasks import ScenarioFile, Task, expand
 
 Cli = Callable[..., CliRun]
 FAST = ["--workers", "0", "--no-progress", "--solver-opt", "resolution=12"]
+# Families default to `recommended` (the rollout solver); these tests sweep them under paper.
+PAPER = ["--formulation", "paper"]
 TIMING = ("wall_time_s", "solve_time_s")
 
 
@@ -53,6 +55,7 @@ def _write_toml(path: Path, doc: dict[str, Any]) -> Path:
 
     lines = [f"{k} = {value(v)}" for k, v in doc.items() if not isinstance(v, (dict, list))]
     lines += ["[capture]", *(f"{k} = {value(v)}" for k, v in doc["capture"].items())]
+    lines += ["[controller]", *(f"{k} = {value(v)}" for k, v in doc["controller"].items())]
     for table in ("vehicles", "targets"):
         for item in doc[table]:
             lines += [f"[[{table}]]", *(f"{k} = {value(v)}" for k, v in item.items())]
@@ -119,16 +122,16 @@ def test_seeds_of_a_scenario_file_seed_the_solver_only(tmp_path: Path) -> None:
 
 def test_scenario_file_formulation_is_the_default(cli: Cli, tmp_path: Path) -> None:
     """Without --formulation a scenario file runs under its own controller.formulation (as
-    `crh-opt simulate` does); families keep paper."""
+    `crh-opt simulate` does); families get the default, recommended."""
     doc = _mission("own")
     doc["controller"] = {"formulation": "consistent"}
     a = _write_json(tmp_path / "own.json", doc)
     out = tmp_path / "f.jsonl"
     run = cli("sweep", "--scenarios", str(a), "--family", "m2n1:mission_time=30",
-              "--seeds", "0", "--out", str(out), *FAST)
+              "--seeds", "0", "--out", str(out), "--workers", "0", "--no-progress")
     assert run.returncode == 0, run.stderr
     assert {(r["family"], r["formulation"]) for r in read_rows(out)} == {
-        (None, "consistent"), ("m2n1:mission_time=30", "paper")}
+        (None, "consistent"), ("m2n1:mission_time=30", "recommended")}
 
 
 # -- the user's own families ------------------------------------------------------------------
@@ -141,7 +144,7 @@ def test_sweep_over_a_toml_family(cli: Cli, tmp_path: Path) -> None:
     fam.write_text('name = "wide"\nvehicles = 3\ntargets = 5\narea = 30\nmission_time = 40\n'
                    "reward = [50, 90]\n")
     out = tmp_path / "t.jsonl"
-    run = cli("sweep", "--family", str(fam), "--seeds", "0:2", "--out", str(out), *FAST)
+    run = cli("sweep", "--family", str(fam), "--seeds", "0:2", "--out", str(out), *FAST, *PAPER)
     assert run.returncode == 0, run.stderr
     rows = read_rows(out)
     expected = Family("wide", vehicles=3, targets=5, area=30.0, mission_time=40.0,
@@ -152,7 +155,8 @@ def test_sweep_over_a_toml_family(cli: Cli, tmp_path: Path) -> None:
         assert (r["vehicles"], r["targets"]) == (3, 5) and r["end_time"] <= 40.0
         assert r["key"].startswith(f"wide-s{r['seed']}#{r['family_hash']}|")
         sc = expected.generate(r["seed"])
-        direct = simulate(sc, solver="grid", solver_options={"resolution": 12}, seed=r["seed"])
+        direct = simulate(sc, solver="grid", solver_options={"resolution": 12},
+                          formulation="paper", seed=r["seed"])
         assert r["reward"] == direct.total_reward
 
 
@@ -161,7 +165,8 @@ def test_override_family_changes_the_missions(cli: Cli, tmp_path: Path) -> None:
     missions really have the new parameters, while the base family's are unchanged."""
     out = tmp_path / "o.jsonl"
     spec = "m2n4:targets=6,mission_time=50,reward=30..40"
-    run = cli("sweep", "--family", f"{spec};m2n4", "--seeds", "0", "--out", str(out), *FAST)
+    run = cli("sweep", "--family", f"{spec};m2n4", "--seeds", "0", "--out", str(out), *FAST,
+              *PAPER)
     assert run.returncode == 0, run.stderr
     derived, base = sorted(read_rows(out), key=lambda r: r["family"] != spec)
     assert derived["family"] == spec and base["family"] == "m2n4"
@@ -187,7 +192,7 @@ def test_registered_family_rows_are_unchanged(tmp_path: Path) -> None:
     for family in FAMILIES.values():
         assert family_from_spec(family_spec(family)) == family
     for name in ("m2n4", "m2n6-emerging-failures"):
-        (task,) = expand([name], [3], solver_options={"resolution": "12"})
+        (task,) = expand([name], [3], formulations=["paper"], solver_options={"resolution": "12"})
         assert task.family_spec is not None and task.family_hash is None
         legacy = Task(family=name, seed=3, solver_options=task.solver_options)
         assert task.key("v") == legacy.key("v") == f"{name}-s3|grid[resolution=12]|paper|crh|3|-|v"
@@ -238,7 +243,7 @@ def test_changed_toml_family_is_rerun(cli: Cli, tmp_path: Path) -> None:
     fam = tmp_path / "f.toml"
     fam.write_text("targets = 2\nmission_time = 30\n")
     out = tmp_path / "f.jsonl"
-    args = ["sweep", "--family", str(fam), "--seeds", "0:2", "--out", str(out), *FAST]
+    args = ["sweep", "--family", str(fam), "--seeds", "0:2", "--out", str(out), *FAST, *PAPER]
     assert "2 tasks, 0 already in" in cli(*args).stdout
     assert "2 tasks, 2 already in" in cli(*args).stdout
     fam.write_text("targets = 3\nmission_time = 30\n")
@@ -257,7 +262,7 @@ def test_sweep_report_groups_per_scenario_file(cli: Cli, tmp_path: Path) -> None
     b = _write_json(tmp_path / "b.json", _mission("beta", shift=1.0))
     out = tmp_path / "s.jsonl"
     args = ["sweep", "--scenarios", str(a), str(b), "--family", "m2n1:mission_time=30",
-            "--seeds", "0:2", "--out", str(out), *FAST]
+            "--seeds", "0:2", "--out", str(out), *FAST, *PAPER]
     assert cli(*args).returncode == 0
     run = cli("sweep-report", str(out), "--out", str(tmp_path / "rep"))
     assert run.returncode == 0, run.stderr
@@ -293,7 +298,7 @@ def test_user_missions_run_on_dask_worker_processes(tmp_path: Path) -> None:
     b = _write_toml(tmp_path / "b.toml", _mission("beta", shift=2.0))
     fam = tmp_path / "fam.toml"
     fam.write_text('name = "own"\ntargets = 3\nmission_time = 30\n')
-    tasks = expand([str(fam), "m2n4:targets=2,mission_time=30"], [0, 1],
+    tasks = expand([str(fam), "m2n4:targets=2,mission_time=30"], [0, 1], formulations=["paper"],
                    solver_options={"resolution": "12"}, scenarios=[str(a), str(b)])
     for f in (a, b, fam):
         f.unlink()

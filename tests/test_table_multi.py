@@ -16,11 +16,13 @@ from crh_opt.cli.table import formulation_list
 Cli = Callable[..., CliRun]
 FAST = ("--solver-opt", "resolution=12")
 
-# Today's single-formulation headers (before several formulations existed), kept verbatim.
-MD_HEAD = ("| Case | ES reward upper bound | CRH reward | CRH / bound | ES time lower bound | "
+# The single-formulation headers; the bound's column is named for the method that gave it
+# (the default, tightest, is the exhaustive search on these small missions).
+MD_HEAD = ("| Case | exhaustive reward upper bound | CRH reward | CRH / bound | "
+           "ES time lower bound | "
            "CRH time | CRH time / min time | certified bound | best feasible | "
            "certified / best feasible | bound method | solver s |")
-TEX_HEAD = (r"Case & ES reward bound & CRH reward & ratio & ES time bound & CRH time & ratio & "
+TEX_HEAD = (r"Case & exhaustive bound & CRH reward & ratio & ES time bound & CRH time & ratio & "
             r"certified bound & best feasible & ratio \\")
 CSV_HEAD = ("scenario,bound,reward,reward_ratio,time_ratio_to_min,time_ratio_to_best,"
             "time_lower_bound,completion_time,bound_completion_time,bound_method,bound_status,"
@@ -105,16 +107,19 @@ def test_bound_is_computed_once_per_scenario(cli: Cli, tiny: list[str], tmp_path
                                              monkeypatch: pytest.MonkeyPatch) -> None:
     """Formulations side by side share the scenario's bounds (one computation of each, the
     step bound and the certified one, not one per formulation)."""
+    import crh_opt.workflow.bounding
     import crh_opt.workflow.table
 
     calls: list[str] = []
-    real = crh_opt.workflow.table.compute_bound
+    real = crh_opt.workflow.bounding.compute_bound
 
     def counting(scenario, method, *a, **kw):  # type: ignore[no-untyped-def]
         calls.append(f"{scenario.name}:{method}")
         return real(scenario, method, *a, **kw)
 
+    # The table's own calls (the certified bound) and the tightest bound's (`iter_bounds`).
     monkeypatch.setattr(crh_opt.workflow.table, "compute_bound", counting)
+    monkeypatch.setattr(crh_opt.workflow.bounding, "compute_bound", counting)
     _table(cli, tmp_path / "o", *tiny, "--formulation", "paper,consistent,wait")
     assert calls == ["tiny_a:exhaustive", "tiny_a:certified", "tiny_b:exhaustive",
                      "tiny_b:certified"]

@@ -112,9 +112,13 @@ def test_failures_regroup_the_survivors() -> None:
     assert sum(c.probability > 0.99 for c in late) >= 0.8 * len(late)
 
 
-def test_same_seed_same_result_at_team_scale() -> None:
-    """Two runs of an m10n50 mission give byte-identical results (no timing)."""
-    sc = get_family("m10n50-emerging-failures").generate(2)
+@pytest.mark.parametrize("family", [
+    "m4n16-emerging-failures",
+    pytest.param("m10n50-emerging-failures", marks=pytest.mark.slow)])
+def test_same_seed_same_result_at_team_scale(family: str) -> None:
+    """Two runs of a whole mission with emerging targets and failures give byte-identical
+    results (no timing): at 4 vehicles, 16 targets, and at 10 x 50 in the slow run."""
+    sc = get_family(family).generate(2)
     a = crh_opt.simulate(sc, formulation="team", seed=5).to_json(timing=False)
     b = crh_opt.simulate(sc, formulation="team", seed=5).to_json(timing=False)
     assert a == b

@@ -93,23 +93,28 @@ def brute_min_time(model: StepModel) -> float:
     return best
 
 
-def test_never_above_the_exact_minimum_on_random_instances() -> None:
-    """On 390 seeded instances (N = 1..7; M = 2 and 3; 80 with unequal speeds, 60 started at
-    t0 > 0 from other positions, 60 with the vehicles within 2 of each other, where the
-    separation tree binds at the root) the bound is <= the exhaustive search's minimum
-    completion time and at least the spanning-tree bound; so are the root bound alone and
-    searches stopped early on work or memory (which exercise the open-node minimum and the
-    bounds of children dropped for lack of room)."""
-    rng = np.random.default_rng(20240610)
+# (seed, share of the 390 instances): a quarter by default, all of them with ``-m slow`` (the
+# seeds differ, so the slow run adds instances rather than repeating the fast ones).
+@pytest.mark.parametrize(("seed", "share"), [
+    pytest.param(20240611, 0.25, id="98-instances"),
+    pytest.param(20240610, 1.0, id="390-instances", marks=pytest.mark.slow)])
+def test_never_above_the_exact_minimum_on_random_instances(seed: int, share: float) -> None:
+    """On 390 seeded instances (98 in the default run; N = 1..7; M = 2 and 3; 80 with unequal
+    speeds, 60 started at t0 > 0 from other positions, 60 with the vehicles within 2 of each
+    other, where the separation tree binds at the root) the bound is <= the exhaustive
+    search's minimum completion time and at least the spanning-tree bound; so are the root
+    bound alone and searches stopped early on work or memory (which exercise the open-node
+    minimum and the bounds of children dropped for lack of room)."""
+    rng = np.random.default_rng(seed)
     cases: list[StepModel] = []
-    for k in range(190):
+    for k in range(round(190 * share)):
         cases.append(random_model(rng, 1 + k % 7, 2 + k % 2))
-    for k in range(80):
+    for k in range(round(80 * share)):
         cases.append(random_model(rng, 1 + k % 7, 2 + k % 2, unequal=True))
-    for k in range(60):
+    for k in range(round(60 * share)):
         cases.append(random_model(rng, 1 + k % 7, 2 + k % 2, unequal=k % 3 == 0,
                                   t0=float(rng.uniform(1, 30))))
-    for k in range(60):
+    for k in range(round(60 * share)):
         cases.append(random_model(rng, 1 + k % 7, 2 + k % 2 * (k % 5 == 0), spread=2.0))
     exact_hits = 0
     for model in cases:

@@ -37,11 +37,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_scenario(parser)
     parser.add_argument("--method", default="all", choices=[*BOUNDS, "all"],
                         help="bound method (default: all, every step-model method; "
-                             "certified, the simulator bound, by name)")
+                             "certified and exact, the simulator bounds, by name)")
     parser.add_argument("--time-limit", type=float, default=None, metavar="S",
-                        help="seconds for the exhaustive search and for the LP solver before "
-                             "they report status time_limit (default: none; searches stop on work "
-                             "limits, so results do not depend on the machine's load)")
+                        help="seconds for the exhaustive search, the LP solver and the exact "
+                             "search before they report status time_limit (default: none; "
+                             "searches stop on work limits, so results do not depend on the "
+                             "machine's load)")
     parser.add_argument("--feasible-time", type=float, default=None, metavar="S",
                         help="seconds for the feasible-sequence heuristic (default: the "
                              "method's)")
@@ -89,7 +90,7 @@ def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
         if not (math.isfinite(args.feasible_time) and args.feasible_time > 0):
             raise OptionError("--feasible-time must be a number of seconds > 0")
         out["feasible_time"] = args.feasible_time
-    if method in ("exhaustive", "lp"):
+    if method in ("exhaustive", "lp", "exact"):
         if limit is not None:
             out["time_limit"] = limit
     if method == "exhaustive":

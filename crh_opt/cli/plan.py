@@ -65,10 +65,22 @@ def run(args: argparse.Namespace) -> int:
             "evaluations": result.evaluations,
             "elapsed_s": result.elapsed_s,
             "status": result.status,
-            "info": result.info,
+            "info": _info(problem, result.info),
         }
     emit(dumps(doc) if args.json else format_plan(doc), None)
     return 0
+
+
+def _info(problem: Any, info: dict[str, Any]) -> dict[str, Any]:
+    """The solver's info, plus the team context's build time (``team_context_s``).
+
+    That is the team formulation's cold start (teams, plan, grouping search) at P_0, which
+    ``elapsed_s`` (the solve alone) does not count.
+    """
+    team = getattr(problem, "team", None)
+    if team is None:
+        return info
+    return {**info, "team_context_s": float(team.build_s)}
 
 
 def _number(value: Any, digits: int = 4) -> str:

@@ -112,7 +112,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="an option of every solver of the sweep (per-solver options: "
                         "--solver NAME:KEY=VALUE)")
     parser.add_argument("--formulation", action="append", default=[],
-                        help="formulation(s), default paper")
+                        help="formulation(s); default: each scenario file's own, recommended for "
+                        "a family")
     parser.add_argument("--policy", action="append", default=[],
                         metavar="NAME[:KEY=VALUE,...]",
                         help="crh and/or baseline policies (crh-opt list), with optional "
@@ -166,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
     solvers = _specs(args.solver, lambda s: solver_spec(s, options)) or [""]
     methods: dict[str, Any] = {
         "solvers": solvers,
-        # "": each scenario file's own controller.formulation (paper for families).
+        # "": each scenario file's own controller.formulation (recommended for families).
         "formulations": _formulations(args.formulation) or [""],
         "policies": _specs(args.policy or ["crh"], check_policy),
         "solver_options": options,

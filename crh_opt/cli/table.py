@@ -60,7 +60,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help=f"formulation ({', '.join(FORMULATIONS)}), optional :KEY=VALUE,...; "
                         "repeatable or separated by ',' (';' once overrides appear): one column "
                         "group per formulation (default: each scenario's own)")
-    parser.add_argument("--bound", default="exhaustive", help="bound method (default exhaustive)")
+    parser.add_argument("--bound", default="tightest",
+                        help="bound method (default tightest: the exhaustive search where it "
+                        "answers, else the least of the other step-model bounds)")
     parser.add_argument("--seed", type=seed_value, default=0, metavar="N",
                         help="the runs' seed, an integer >= 0 (default 0)")
     parser.add_argument("--out", default="reports",
@@ -98,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
     from crh_opt.workflow.bounding import BOUNDS
     from crh_opt.workflow.table import interrupted_note, multi_row, table_row
 
-    BOUNDS.lookup(args.bound)
+    if args.bound != "tightest":
+        BOUNDS.lookup(args.bound)
     formulations = list(args.formulation)
     twice = sorted({f for f in formulations if formulations.count(f) > 1})
     if twice:

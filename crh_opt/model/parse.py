@@ -33,6 +33,7 @@ from crh_opt.model._fields import (
 from crh_opt.model.scenario import (
     CAPTURE_FIELDS,
     DEFAULT_COMMIT_RANGE,
+    DEFAULT_FORMULATION,
     FORMAT,
     CaptureOverride,
     ControllerConfig,
@@ -333,7 +334,7 @@ def _pairs(raw: Any, path: str, vehicle_ids: Sequence[str]) -> tuple[PairCapture
 def _controller(raw: Any, path: str) -> ControllerConfig:
     d = mapping(raw, path)
     check_keys(d, path, required=(), optional=("commit_range", "formulation", "target_motion"))
-    formulation = string(d.get("formulation", "paper"), f"{path}.formulation")
+    formulation = string(d.get("formulation", DEFAULT_FORMULATION), f"{path}.formulation")
     motion = string(d.get("target_motion", "observed"), f"{path}.target_motion")
     if motion not in ("observed", "known"):
         raise ScenarioError(f"{path}.target_motion",

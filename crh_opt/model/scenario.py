@@ -29,6 +29,8 @@ CAPTURE_FIELDS = ("d_star", "p_max", "p_min", "decay")
 PAPER_CAPTURE = {"d_star": 2.0, "p_max": 1.0, "p_min": 0.0, "decay": 2.0}
 # r of (13): below this planning horizon the vehicles commit for the whole horizon.
 DEFAULT_COMMIT_RANGE = 0.3
+# The formulation of a mission that names none: the toolkit's best (`paper` is the seed's).
+DEFAULT_FORMULATION = "recommended"
 
 
 @dataclass(frozen=True)
@@ -141,7 +143,7 @@ class ControllerConfig:
     """
 
     commit_range: float = DEFAULT_COMMIT_RANGE
-    formulation: str = "paper"
+    formulation: str = DEFAULT_FORMULATION
     target_motion: str = "observed"
 
 

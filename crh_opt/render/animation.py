@@ -20,12 +20,20 @@ import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.artist import Artist
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
 from crh_opt.errors import OptionError
 from crh_opt.fileio import publish
 from crh_opt.model import Scenario
-from crh_opt.render.plotting import VANISHED_COLOR, presence_end, target_track
+from crh_opt.render.plotting import (
+    LINK_COLOR,
+    LINKS_GID,
+    VANISHED_COLOR,
+    link_segments,
+    presence_end,
+    target_track,
+)
 from crh_opt.sim.result import MissionResult
 
 
@@ -132,14 +140,7 @@ def animation_frames(scenario: Scenario, result: MissionResult, frames: int = 90
     _set_limits(ax, scenario, result, [tuple(p) for tr in tracks.values() for p in tr[1]])
     ax.grid(True, alpha=0.3)
     captured = {c.target: c for c in result.captures}
-    # Only targets that move or vanish get a gid: other figures stay exactly as they were.
-    special = [t.motion is not None or t.id in result.vanished for t in scenario.targets]
-    gids: list[dict[str, Any]] = [{"gid": f"target:{t.id}"} if sp else {}
-                                  for t, sp in zip(scenario.targets, special, strict=True)]
-    marks = [ax.plot(*t.position, "s", mfc="none", mec="k", ms=8, **gid)[0]
-             for t, gid in zip(scenario.targets, gids, strict=True)]
-    labels = [ax.annotate(f"{t.id} ({t.reward:g})", t.position, fontsize=7, xytext=(5, 4),
-                          textcoords="offset points") for t in scenario.targets]
+    marks, labels = _target_artists(ax, scenario, result)
     colors = [f"C{i}" for i in range(len(result.vehicles))]
     trails = [ax.plot([], [], "-", color=c, lw=1.0, alpha=0.6)[0] for c in colors]
     dots = [ax.plot([], [], "o", color=c, ms=7, label=v)[0]
@@ -147,6 +148,7 @@ def animation_frames(scenario: Scenario, result: MissionResult, frames: int = 90
     paths = {j: ax.plot([], [], "-", color="k", lw=0.8, alpha=0.5,
                         gid=f"track:{scenario.targets[j].id}")[0]
              for j in tracks}
+    links = _links_artist(ax, result)
     clock = ax.set_title("", fontsize=9)
     ax.legend(loc="lower right", fontsize=7)
     end = max(result.end_time, 1e-9)
@@ -177,9 +179,38 @@ def animation_frames(scenario: Scenario, result: MissionResult, frames: int = 90
                          result.vanished.get(target.id))
         clock.set_text(f"t = {t:6.2f}   reward so far "
                        f"{sum(c.reward for c in result.captures if c.time <= t):.2f}")
-        return [*dots, *trails, *marks, *labels, *paths.values(), clock]
+        if links is not None:
+            links.set_segments(link_segments(result, float(t)))
+        return [*dots, *trails, *marks, *labels, *paths.values(), clock,
+                *([] if links is None else [links])]
 
     return fig, draw, times
+
+
+def _target_artists(ax: Any, scenario: Scenario, result: MissionResult
+                    ) -> tuple[list[Any], list[Any]]:
+    """Each target's marker and label, at its start."""
+    # Only targets that move or vanish get a gid: other figures stay exactly as they were.
+    special = [t.motion is not None or t.id in result.vanished for t in scenario.targets]
+    gids: list[dict[str, Any]] = [{"gid": f"target:{t.id}"} if sp else {}
+                                  for t, sp in zip(scenario.targets, special, strict=True)]
+    marks = [ax.plot(*t.position, "s", mfc="none", mec="k", ms=8, **gid)[0]
+             for t, gid in zip(scenario.targets, gids, strict=True)]
+    labels = [ax.annotate(f"{t.id} ({t.reward:g})", t.position, fontsize=7, xytext=(5, 4),
+                          textcoords="offset points") for t in scenario.targets]
+    return marks, labels
+
+
+def _links_artist(ax: Any, result: MissionResult) -> LineCollection | None:
+    """The radio links of the step under way, for a result whose policy records them.
+
+    None otherwise, so that other animations stay exactly as they were.
+    """
+    if not any(s.record.get("links") for s in result.steps):
+        return None
+    links = LineCollection([], colors=LINK_COLOR, linewidths=0.8, alpha=0.5, gid=LINKS_GID)
+    ax.add_collection(links)
+    return links
 
 
 def _set_limits(ax: Any, scenario: Scenario, result: MissionResult,

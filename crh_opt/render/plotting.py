@@ -13,6 +13,9 @@ without them are exactly as before:
   and "(start)" where it appeared;
 - a capture by a team of b > 2: dashed lines from the capture point to every team member where
   it was then, "team of b" in the legend and the team in the target's label;
+- communication links (a policy that records them, the distributed one: ``links`` in its step
+  records): at every step a thin line between each pair of vehicles in radio range, drawn
+  between their positions at the step's start;
 - time marks: a dot on every vehicle's path at each multiple of a round interval (about a
   tenth of the mission), the times written along the first vehicle's path.
 
@@ -29,6 +32,7 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
 from crh_opt.errors import OptionError
@@ -60,6 +64,54 @@ CAPTURE_GID = "captured-at:{target}"
 """``gid`` of the marker where a moving target was captured."""
 TEAM_GID = "team:{target}:{vehicle}"
 """``gid`` of the line from a b > 2 capture to one team member."""
+LINKS_GID = "comm-links"
+"""``gid`` of the communication links (one line collection for the whole mission)."""
+LINK_COLOR = "tab:purple"
+"""Colour of the communication links."""
+
+
+def link_segments(result: MissionResult, t: float | None = None) -> list[np.ndarray]:
+    """Communication links as segments, at step starts (all steps, or the step at ``t``).
+
+    Parameters
+    ----------
+    result : MissionResult
+        The simulated mission; links come from its steps' ``record["links"]`` (vehicle ids).
+    t : float, optional
+        A mission time: only the links of the step under way at ``t``, drawn between where
+        the vehicles are at ``t`` (linearly interpolated along their recorded segments).
+
+    Returns
+    -------
+    list of numpy.ndarray
+        Each (2, 2): the two ends of one link.
+    """
+    index = {v: i for i, v in enumerate(result.vehicles)}
+    times = np.asarray(result.times, dtype=float)
+    steps = [s for s in result.steps if s.record.get("links")]
+    if t is not None:
+        steps = [s for s in steps if s.time <= t][-1:]
+    out: list[np.ndarray] = []
+    for s in steps:
+        when = s.time if t is None else t
+        k = min(int(np.searchsorted(times, when, side="right")) - 1, len(times) - 1)
+        for a, b in s.record["links"]:
+            pa, pb = (_point_at(result, k, index[v], when) for v in (a, b))
+            if pa is not None and pb is not None:
+                out.append(np.array([pa, pb]))
+    return out
+
+
+def _point_at(result: MissionResult, k: int, i: int, t: float) -> np.ndarray | None:
+    """Vehicle ``i`` at ``t`` on the segment starting at trajectory row ``k`` (None: absent)."""
+    start = result.positions[k][i]
+    if start is None:
+        return None
+    end = result.positions[k + 1][i] if k + 1 < len(result.times) else None
+    if end is None or result.times[k + 1] <= result.times[k]:
+        return np.array(start, dtype=float)
+    w = (t - result.times[k]) / (result.times[k + 1] - result.times[k])
+    return (1.0 - w) * np.array(start, dtype=float) + w * np.array(end, dtype=float)
 
 
 def presence_end(result: MissionResult, target: str) -> float:
@@ -123,9 +175,8 @@ def vehicle_path(scenario: Scenario, result: MissionResult, index: int
                  ) -> tuple[np.ndarray, np.ndarray]:
     """A vehicle's recorded positions while it was in the mission, from where it joined.
 
-    A vehicle that joined under way (``result.joins``) has no trajectory row at its join time
-    (the row is recorded before the join is processed), so its ``position`` at the join time is
-    put first.
+    A vehicle that joined under way (``result.joins``) is in the row of its join instant; a
+    result written before that row held it gets its ``position`` at the join time put first.
 
     Parameters
     ----------
@@ -231,6 +282,10 @@ def trajectory_figure(scenario: Scenario, result: MissionResult) -> Figure:
     ax = fig.add_subplot()
     _draw_vehicles(ax, scenario, result)
     _draw_targets(ax, scenario, result)
+    links = link_segments(result)
+    if links:
+        ax.add_collection(LineCollection(links, colors=LINK_COLOR, linewidths=0.5, alpha=0.12,
+                                         zorder=1, gid=LINKS_GID, label="radio links"))
     ax.margins(0.08)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x")

@@ -68,21 +68,25 @@ def markdown(summary: Sequence[dict[str, Any]], title: str, command: str,
     first = ("scenario" if files and all(files) else "family / scenario" if any(files)
              else "family")
     lines = [f"# {title}", "", f"Command: `{command}`", "",
-             f"| {first} | solver | formulation | policy | missions | reward/bound mean | worst | "
-             "std | < 0.85 | time ratio mean | max | all visited | reversals | dist/reward | "
-             "solve ms/P_k |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             f"| {first} | solver | formulation | policy | missions | reward mean | "
+             "reward/bound mean | worst | std | < 0.85 | time ratio mean | max | all visited | "
+             "reversals | dist/reward | solve ms/P_k |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for g, label in zip(summary, _labels(summary), strict=True):
         per = g["solve_time_per_problem_s"]
+        # No bound, no ratio: a count of ratios below 0.85 would read as a finding.
+        below = g["reward_ratio_below_0_85"] if g["reward_ratio"]["n"] else None
         lines.append(
-            f"| {label} | {g['solver']} | {g['formulation']} | {g['policy']} | "
-            f"{g['missions']} | {_fmt(g['reward_ratio']['mean'])} | "
+            f"| {label} | {g['solver'] or '-'} | {g['formulation'] or '-'} | {g['policy']} | "
+            f"{g['missions']} | {_fmt(g['reward']['mean'], 2)} | "
+            f"{_fmt(g['reward_ratio']['mean'])} | "
             f"{_fmt(g['reward_ratio']['min'])} | {_fmt(g['reward_ratio']['std'])} | "
-            f"{g['reward_ratio_below_0_85']} | {_fmt(g['time_ratio_to_best']['mean'])} | "
+            f"{_fmt(below)} | {_fmt(g['time_ratio_to_best']['mean'])} | "
             f"{_fmt(g['time_ratio_to_best']['max'])} | {g['stationary_share']:.3f} | "
             f"{_fmt(g['reversals']['mean'], 1)} | {_fmt(g['distance_per_reward']['mean'])} | "
             f"{_fmt(None if per is None else 1e3 * per, 2)} |")
-    lines += ["", "reward/bound: CRH expected reward over the bound of the row's method; time "
+    lines += ["", "reward mean: the mean expected reward; reward/bound: CRH expected reward over "
+              "the bound of the row's method (\"-\": the sweep computed no bound); time "
               "ratio: CRH completion time over the bound's best sequence's completion time; all "
               "visited: share of missions in which every target was visited (stationarity); "
               "reversals: heading changes over 90 degrees per mission; dist/reward: distance "
@@ -136,7 +140,7 @@ def _plot(rows: Sequence[dict[str, Any]], summary: Sequence[dict[str, Any]], pat
         members = [r for r in group if r.get("reward_ratio") is not None]
         if not members:
             continue
-        label = f"{g['formulation']} {g['policy']} {source}"
+        label = " ".join(x for x in (g["formulation"], g["policy"], source) if x)
         labels.append(label)
         data.append([r["reward_ratio"] for r in members])
         ax2.scatter([r["bound"] for r in members], [r["reward"] for r in members], s=8,

@@ -63,6 +63,56 @@ def _cell(value: Any, digits: int = 4) -> str:
     return str(value)
 
 
+def bound_heading(rows: Sequence[dict[str, Any]], short: bool = False) -> str:
+    """The bound column's heading: named for the method when every row used one.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The table's rows.
+    short : bool
+        ``"... bound"`` (LaTeX) instead of ``"... reward upper bound"``.
+
+    Returns
+    -------
+    str
+        For example ``"exhaustive reward upper bound"``, or ``"reward upper bound"`` when the
+        method differs between rows (each row's method is in the bound-method column).
+    """
+    methods = list(dict.fromkeys(str(r["bound_method"]) for r in rows))
+    what = "bound" if short else "reward upper bound"
+    return f"{methods[0]} {what}" if len(methods) == 1 else what
+
+
+def status_notes(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[str]]:
+    """Each row's bound-method cell, and the footnotes holding the statuses other than ok.
+
+    A status explains a dash (a method that cannot bound the mission) or a limit reached; in a
+    cell it would be a paragraph, so the cell shows ``method [k]`` and note k holds it. Rows
+    with the same status share a note.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The table's rows.
+
+    Returns
+    -------
+    tuple of (list of str, list of str)
+        The cells (one per row) and the notes (``"[k] method: status"``).
+    """
+    notes: dict[tuple[str, str], int] = {}
+    cells = []
+    for r in rows:
+        method, status = str(r["bound_method"]), str(r["bound_status"])
+        if status == "ok":
+            cells.append(method)
+            continue
+        k = notes.setdefault((method, status), len(notes) + 1)
+        cells.append(f"{method} [{k}]")
+    return cells, [f"[{k}] {m}: {s}" for (m, s), k in notes.items()]
+
+
 def markdown(rows: Sequence[dict[str, Any]], command: str, note: str | None = None) -> str:
     """Table I as Markdown, the producing command at the top.
 
@@ -81,29 +131,33 @@ def markdown(rows: Sequence[dict[str, Any]], command: str, note: str | None = No
         Markdown text.
     """
     groups = _groups(rows)
+    methods, notes = status_notes(rows)
+    named = {"bound": bound_heading(rows)}
     if groups is None:
-        head = "| " + " | ".join(h for _, h in COLUMNS) + " | bound method | solver s |"
+        head = ("| " + " | ".join(named.get(k, h) for k, h in COLUMNS)
+                + " | bound method | solver s |")
         lines = ["# Bound versus CRH (Table I)", "", f"Command: `{command}`", "",
                  *_note_lines(note), head, "|" + "---|" * (len(COLUMNS) + 2)]
-        for r in rows:
+        for r, method in zip(rows, methods, strict=True):
             cells = [_cell(r[k]) for k, _ in COLUMNS]
-            lines.append("| " + " | ".join(cells) + f" | {r['bound_method']} "
-                         f"({r['bound_status']}) | {r['solve_time_s']:.3f} |")
+            lines.append("| " + " | ".join(cells) + f" | {method} | {r['solve_time_s']:.3f} |")
     else:
-        heads = [h for _, h in SHARED_COLUMNS]
+        heads = [named.get(k, h) for k, h in SHARED_COLUMNS]
         heads += [f"{f}: {h}" for f in groups for _, h in [*GROUP_COLUMNS, ("", "solver s")]]
         heads.append("bound method")
         lines = ["# Bound versus CRH (Table I)", "", f"Command: `{command}`", "",
                  *_note_lines(note), "One column group per formulation: "
                  + ", ".join(f"`{f}`" for f in groups) + ".", "",
                  "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
-        for r in rows:
+        for r, method in zip(rows, methods, strict=True):
             cells = [_cell(r[k]) for k, _ in SHARED_COLUMNS]
             for f in groups:
                 g = r["formulations"][f]
                 cells += [_cell(g[k]) for k, _ in GROUP_COLUMNS] + [f"{g['solve_time_s']:.3f}"]
-            cells.append(f"{r['bound_method']} ({r['bound_status']})")
+            cells.append(method)
             lines.append("| " + " | ".join(cells) + " |")
+    if notes:
+        lines += ["", *(f"{n}  " for n in notes)]
     lines += ["", "ES time lower bound: least completion time over all visiting sequences of the "
               "step model (the paper's). CRH time: time of the last capture. A ratio above 1 is "
               "possible: like the paper's, the bound is approximate, an optimum over the "
@@ -160,12 +214,13 @@ def latex(rows: Sequence[dict[str, Any]], note: str | None = None) -> str:
              r"\centering"]
     if groups is None:
         lines += [r"\begin{tabular}{l" + "r" * (len(COLUMNS) - 1) + "}", r"\toprule",
-                  r"Case & ES reward bound & CRH reward & ratio & ES time bound & CRH time & "
-                  r"ratio & certified bound & best feasible & ratio \\", r"\midrule"]
-        for r in rows:
+                  rf"Case & {tex_escape(bound_heading(rows, short=True))} & CRH reward & ratio & "
+                  r"ES time bound & CRH time & ratio & certified bound & best feasible & ratio "
+                  r"\\", r"\midrule"]
+        for r, mark in zip(rows, _marks(rows), strict=True):
             name = str(r["scenario"]).replace("_", r"\_")
-            lines.append(f"{name} & " + " & ".join(_cell(r[k]) for k, _ in COLUMNS[1:])
-                         + r" \\")
+            lines.append(f"{name} & {_cell(r['bound'])}{mark} & "
+                         + " & ".join(_cell(r[k]) for k, _ in COLUMNS[2:]) + r" \\")
     else:
         width = len(GROUP_COLUMNS)
         spans = " & ".join(rf"\multicolumn{{{width}}}{{c}}{{{tex_escape(f)}}}" for f in groups)
@@ -173,22 +228,31 @@ def latex(rows: Sequence[dict[str, Any]], note: str | None = None) -> str:
                          for i in range(len(groups)))
         lines += [r"\begin{tabular}{lrrrrr" + "r" * (width * len(groups)) + "}", r"\toprule",
                   rf" & & & & & & {spans} \\", rules,
-                  "Case & ES reward bound & ES time bound & certified bound & best feasible & "
-                  "ratio & "
+                  f"Case & {tex_escape(bound_heading(rows, short=True))} & ES time bound & "
+                  "certified bound & best feasible & ratio & "
                   + " & ".join(["CRH reward & ratio & CRH time & ratio"] * len(groups))
                   + r" \\", r"\midrule"]
-        for r in rows:
-            cells = [tex_escape(str(r["scenario"])),
-                     *(_cell(r[k]) for k, _ in SHARED_COLUMNS[1:])]
+        for r, mark in zip(rows, _marks(rows), strict=True):
+            cells = [tex_escape(str(r["scenario"])), _cell(r["bound"]) + mark,
+                     *(_cell(r[k]) for k, _ in SHARED_COLUMNS[2:])]
             for f in groups:
                 cells += [_cell(r["formulations"][f][k]) for k, _ in GROUP_COLUMNS]
             lines.append(" & ".join(cells) + r" \\")
+    _, notes = status_notes(rows)
     lines += [r"\bottomrule", r"\end{tabular}",
+              *([r"\par\smallskip{\footnotesize " + r" \\ ".join(tex_escape(n) for n in notes)
+                 + "}"] if notes else []),
               r"\caption{Comparison between the CRH controller, approximate bounds, the best "
               r"feasible reward and the certified bound."
               + ("" if note is None else f" {tex_escape(note)}") + "}",
               r"\end{table}"]
     return "\n".join(lines) + "\n"
+
+
+def _marks(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """LaTeX superscripts tying a row's bound to its status note (`status_notes`)."""
+    cells, _ = status_notes(rows)
+    return [f"$^{{{c.rsplit('[', 1)[1][:-1]}}}$" if c.endswith("]") else "" for c in cells]
 
 
 def flat_rows(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[dict[str, Any]]]:

@@ -48,6 +48,11 @@ class DecisionStats:
         Whether a fallback produced the headings because the primary method failed.
     info : dict
         Policy-specific details for the caller (a baseline's goals, say); not recorded.
+    record : dict
+        Policy-specific JSON-like details the simulator stores in the step's row as they are
+        (`StepRecord.record`; written only when non-empty, so results of policies that leave
+        it empty are byte-identical to those of earlier versions). Wall-clock values go under
+        a `TIMING_KEYS` name (``elapsed_s``) so that ``timing=False`` leaves them out.
     """
 
     objective: float | None = None
@@ -59,6 +64,7 @@ class DecisionStats:
     action_horizon: float | None = None
     fallback: bool = False
     info: dict[str, Any] = field(default_factory=dict)
+    record: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -84,7 +90,12 @@ class Decision:
 
 
 class Policy(Protocol):
-    """A control policy: the mission state in, a `Decision` out."""
+    """A control policy: the mission state in, a `Decision` out.
+
+    A policy may also have a ``report()`` method returning a JSON-like dict: the simulator
+    calls it once at the end of the mission and records it as `MissionResult.policy_summary`
+    (written only when non-empty; a ``"note"`` string in it is printed by the summary).
+    """
 
     name: str
 

@@ -67,7 +67,11 @@ class Capture:
 
 @dataclass(frozen=True)
 class StepRecord:
-    """One control step: the P_k solved at ``time`` (or an idle step) and what was applied."""
+    """One control step: the P_k solved at ``time`` (or an idle step) and what was applied.
+
+    ``record`` is the policy's own JSON-like record of the step (`DecisionStats.record`), written
+    only when non-empty.
+    """
 
     index: int
     time: float
@@ -83,10 +87,11 @@ class StepRecord:
     solver: str | None
     fallback: bool = False
     pose_s: float = 0.0
+    record: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """Return the step as a JSON object."""
-        return {
+        out = {
             "index": self.index,
             "time": self.time,
             "trigger": self.trigger,
@@ -102,6 +107,9 @@ class StepRecord:
             "solver": self.solver,
             "fallback": self.fallback,
         }
+        if self.record:
+            out["record"] = self.record
+        return out
 
 
 @dataclass(frozen=True)
@@ -147,6 +155,8 @@ class MissionResult:
         Target id -> time it disappeared unvisited.
     target_tracks : tuple
         Per trajectory time, per target, ``[x, y]`` (only when some target moves; else empty).
+    policy_summary : dict
+        The policy's own JSON-like summary of the mission (its ``report()``; empty if none).
     """
 
     scenario: str
@@ -167,6 +177,7 @@ class MissionResult:
     joins: dict[str, float] = field(default_factory=dict)
     vanished: dict[str, float] = field(default_factory=dict)
     target_tracks: tuple[tuple[tuple[float, float], ...], ...] = ()
+    policy_summary: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         # Self-check, kept under ``python -O``: from the simulator a broken result is a bug; from
@@ -284,6 +295,8 @@ class MissionResult:
             doc["vanished"] = dict(self.vanished)
         if self.target_tracks:
             doc["trajectory"]["targets"] = [[list(q) for q in row] for row in self.target_tracks]
+        if self.policy_summary:
+            doc["policy_summary"] = self.policy_summary
         return strip_timing(doc) if not timing else doc
 
     def to_json(self, timing: bool = True, indent: int | None = 1) -> str:
@@ -325,6 +338,9 @@ class MissionResult:
             + f", mission ended at {self.end_time:.4f} ({self.end_reason})",
             self._decision_line(),
         ]
+        note = self.policy_summary.get("note")
+        if isinstance(note, str) and note:
+            lines.append(f"policy {self.policy}: {note}")
         for c in self.captures:
             helper = c.helper or "-"
             drawn = "" if c.success is None else ("  success" if c.success else "  failed")
@@ -408,7 +424,8 @@ def result_from_dict(doc: dict[str, Any], source: str = "result") -> MissionResu
                        objective=s["objective"], evaluations=int(s["evaluations"]),
                        elapsed_s=float(s.get("elapsed_s", 0.0)),
                        pose_s=float(s.get("pose_s", 0.0)), status=s["status"],
-                       solver=s["solver"], fallback=bool(s["fallback"]))
+                       solver=s["solver"], fallback=bool(s["fallback"]),
+                       record=dict(s.get("record", {})))
             for s in doc["steps"]
         )
         return MissionResult(
@@ -434,6 +451,7 @@ def result_from_dict(doc: dict[str, Any], source: str = "result") -> MissionResu
             vanished={k: float(v) for k, v in doc.get("vanished", {}).items()},
             target_tracks=tuple(tuple((float(q[0]), float(q[1])) for q in row)
                                 for row in trajectory.get("targets", ())),
+            policy_summary=dict(doc.get("policy_summary", {})),
         )
     except KeyError as exc:
         raise ResultError(f"{source}: missing field {exc.args[0]!r}") from None

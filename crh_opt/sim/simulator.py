@@ -146,7 +146,14 @@ def run_mission(
         joins=sim.joins,
         vanished=sim.vanished,
         target_tracks=tuple(sim.tracks),
+        policy_summary=_policy_report(policy),
     )
+
+
+def _policy_report(policy: Policy) -> dict[str, Any]:
+    """The policy's end-of-mission summary (its optional ``report()``), or {}."""
+    report = getattr(policy, "report", None)
+    return dict(report()) if callable(report) else {}
 
 
 def _drive(sim: _Mission, policy: Policy, steps: list[StepRecord], control: RunControl) -> str:
@@ -195,6 +202,7 @@ def _record(index: int, start: float, trigger: str, applied: float, d: Decision)
         status=d.status,
         solver=st.solver,
         fallback=st.fallback,
+        record=dict(st.record),
     )
 
 
@@ -309,8 +317,23 @@ class _Mission:
         if moving:
             self.ypos = np.array(self.sc.target_positions_at(t_new), dtype=float)
         self._record_row()
+        joining = ~self.joined
         self.process_instant(forced)
+        self._add_joined(joining & self.alive)
         return events
+
+    def _add_joined(self, now: np.ndarray) -> None:
+        """Put the vehicles that joined at this instant into its row, where they enter.
+
+        The row is recorded before the instant's events (a vehicle failing now keeps its last
+        position in it); a joining vehicle is there from its join instant on, so that its path
+        starts where and when it joined.
+        """
+        if not now.any():
+            return
+        self.rows[-1] = tuple(
+            (float(self.pos[i, 0]), float(self.pos[i, 1])) if now[i] else row
+            for i, row in enumerate(self.rows[-1]))
 
     def process_instant(self, forced: tuple[tuple[int, int], ...] | list[tuple[int, int]]) -> None:
         """Failures, joins, appearances, disappearances, then visits at the current instant."""

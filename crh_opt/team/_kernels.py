@@ -87,6 +87,11 @@ class Search(NamedTuple):
     member locations (the target each member is at, -1 at its start). ``where[j]``, ``at[j]``
     locate target j (route, position; ``where = -1`` if unrouted); ``nbr[j]`` lists the
     targets nearest to j, which restrict the moves between routes (granular neighbourhoods).
+    ``live`` (K,), ``changed`` (K,) and ``fresh`` (N,) are the *focused* search's
+    (``focused[0]``, large problems only: docs/model.md, *The plan's local search*): a pass then
+    looks only at moves touching a live route (one changed in the previous pass, or so far in
+    this one) or a fresh target (removed in the current ruin-and-recreate round); unfocused,
+    every move is looked at. ``focused[1]``: the search narrows so after each pass.
     """
 
     members: np.ndarray
@@ -101,6 +106,10 @@ class Search(NamedTuple):
     where: np.ndarray
     at: np.ndarray
     nbr: np.ndarray
+    live: np.ndarray
+    changed: np.ndarray
+    fresh: np.ndarray
+    focused: np.ndarray
 
 
 class Work(NamedTuple):
@@ -182,6 +191,18 @@ def compact_teams(teams: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @nb.njit(cache=True)
+def pair_value(cube: np.ndarray, j: int, lead: int, helper: int) -> float:
+    """A capture parameter of target j for (lead, helper) from an (N, M, M) or (N, 1, 1) cube.
+
+    An (N, 1, 1) cube holds one value per target for every pair (`crh_opt.team.arrays`
+    compacts a per-target parameter so), which is what (N, M, M) would repeat.
+    """
+    if cube.shape[1] == 1:
+        return cube[j, 0, 0]
+    return cube[j, lead, helper]
+
+
+@nb.njit(cache=True)
 def team_tables(A: TeamArrays, members: np.ndarray, nmem: np.ndarray, routes: np.ndarray,
                 every: bool) -> Model:
     """Wait offsets and probabilities per (team, target, lead slot); see the module docstring.
@@ -209,8 +230,8 @@ def team_tables(A: TeamArrays, members: np.ndarray, nmem: np.ndarray, routes: np
                     if m2 == m:
                         continue
                     i = members[k, m2]
-                    wait[k, j, m, m2] = A.d_star[j, li, i] / A.speeds[i]
-                    prob[k, j, m, m2] = A.p_max[j, li, i]
+                    wait[k, j, m, m2] = pair_value(A.d_star, j, li, i) / A.speeds[i]
+                    prob[k, j, m, m2] = pair_value(A.p_max, j, li, i)
     inv = np.empty(A.speeds.shape[0])
     for i in range(inv.shape[0]):
         inv[i] = 1.0 / A.speeds[i]
@@ -515,6 +536,38 @@ def target_distances(A: TeamArrays) -> np.ndarray:
 
 
 @nb.njit(cache=True)
+def nearest_targets(dd: np.ndarray, g: int) -> np.ndarray:
+    """nbr[j] = the ``g`` targets b != j with the least ``dd[j, b]``, ties to the lower index.
+
+    The first ``g`` of a stable sort of each row without j, found by keeping a sorted buffer
+    in one pass over the row (O(N g) per row, not O(N log N)).
+    """
+    n = dd.shape[0]
+    g = max(g, 0)
+    nbr = np.empty((n, g), dtype=np.int64)
+    val = np.empty(g)
+    for j in range(n):
+        c = 0
+        for b in range(n):
+            if b == j:
+                continue
+            d = dd[j, b]
+            if c == g and (g == 0 or not d < val[g - 1]):
+                continue
+            # Shift the entries larger than d (strictly: an equal one came first) one up.
+            q = c if c < g else g - 1
+            while q > 0 and d < val[q - 1]:
+                val[q] = val[q - 1]
+                nbr[j, q] = nbr[j, q - 1]
+                q -= 1
+            val[q] = d
+            nbr[j, q] = b
+            if c < g:
+                c += 1
+    return nbr
+
+
+@nb.njit(cache=True)
 def _ceiling(A: TeamArrays, leg0: np.ndarray, j: int) -> float:
     """R_j at the earliest instant any vehicle can reach the disk of j (bounds R_j(tau))."""
     t = INF
@@ -534,11 +587,14 @@ def _ceiling_from(model: Model, A: TeamArrays, j: int) -> float:
 @nb.njit(cache=True)
 def local_search(A: TeamArrays, teams: np.ndarray, warm: np.ndarray, passes: int,
                  tolerance: float, neighbours: int, noise: np.ndarray, ruin: int,
-                 threshold: float) -> tuple[np.ndarray, int, float, int]:
+                 threshold: float, live: np.ndarray,
+                 distances: np.ndarray) -> tuple[np.ndarray, int, float, int]:
     """Construct from ``warm``, improve, then ruin and recreate (`_iterate`).
 
     One round per row of ``noise`` (uniforms in [0, 1)); returns (routes, evaluations,
-    construction value, rounds that improved the best plan).
+    construction value, rounds that improved the best plan). ``live`` (K,) focuses the search
+    on the routes it marks (`Search`; each round then on the routes it ruins), (0,): unfocused.
+    ``distances`` is `target_distances` of ``A`` computed once for many calls, or (0, 0).
     """
     n = A.y.shape[0]
     members, nmem = compact_teams(teams)
@@ -560,24 +616,20 @@ def local_search(A: TeamArrays, teams: np.ndarray, warm: np.ndarray, passes: int
                 lens[k] += 1
     base = team_tables(A, members, nmem, routes, True)
     leg0 = start_legs(A, base.inv)
-    dd = target_distances(A)
+    dd = distances if distances.shape[0] == n and n > 0 else target_distances(A)
     model = Model(base.wait, base.prob, base.inv, leg0, dd, base.rp, base.ysz, base.need)
-    g = min(neighbours, n - 1)
-    nbr = np.empty((n, max(g, 0)), dtype=np.int64)
-    for j in range(n):
-        order = np.argsort(dd[j], kind="mergesort")
-        c = 0
-        for b in order:
-            if c >= g:
-                break
-            if b != j:
-                nbr[j, c] = b
-                c += 1
+    nbr = nearest_targets(dd, min(neighbours, n - 1))
     pre_t = np.zeros((kk, n + 2, w))
     pre_v = np.zeros((kk, n + 2))
     pre_ok = np.zeros((kk, n + 2), dtype=np.bool_)
     pre_l = np.full((kk, n + 2, w), -1, dtype=np.int64)
-    S = Search(members, nmem, routes, lens, pre_t, pre_v, pre_ok, pre_l, model, where, at, nbr)
+    # focused[0]: passes look at live routes and fresh targets only; focused[1]: each
+    # ruin-and-recreate round focuses on the routes it ruins.
+    focus = live.shape[0] == kk and kk > 0
+    focused = np.array([focus and not live.all(), focus])
+    S = Search(members, nmem, routes, lens, pre_t, pre_v, pre_ok, pre_l, model, where, at, nbr,
+               live.copy() if focus else np.ones(kk, dtype=np.bool_),
+               np.zeros(kk, dtype=np.bool_), np.zeros(n, dtype=np.bool_), focused)
     Wk = Work(cur=make_cursor(w), one=np.empty(1, dtype=np.int64),
               scratch=np.full(n + 1, -1, dtype=np.int64),
               scratch2=np.full(n + 1, -1, dtype=np.int64), noskip=np.zeros(n, dtype=np.bool_),
@@ -614,6 +666,8 @@ def _improve(A: TeamArrays, S: Search, Wk: Work, cand: np.ndarray, passes: int) 
     """Improvement passes until one finds nothing or ``passes`` are done."""
     pre_v, lens = S.pre_v, S.lens
     for _ in range(passes):
+        if S.focused[1]:
+            S.changed[:] = False
         slack = _slack(pre_v, lens)
         improved = _insert_pass(A, S, Wk, slack, cand)
         improved |= _remove_pass(A, S, Wk, slack)
@@ -624,6 +678,10 @@ def _improve(A: TeamArrays, S: Search, Wk: Work, cand: np.ndarray, passes: int) 
         _strip_dead(S)
         if not improved:
             break
+        if S.focused[1]:
+            # Focused: the next pass looks only next to the routes this one changed.
+            S.focused[0] = True
+            S.live[:] = S.changed
 
 
 @hot
@@ -687,6 +745,10 @@ def _iterate(A: TeamArrays, S: Search, Wk: Work, cand: np.ndarray, passes: int,
             pick -= lens[k]
         want = min(1 + int(u[1] * ruin), nrouted)
         near = np.argsort(dd[seed], kind="mergesort")
+        if S.focused[1]:
+            # Focused: this round's passes look at the routes it ruins (or changes) only.
+            S.focused[0] = True
+            S.live[:] = False
         touched[:] = False
         nrem = 0
         for b in near:
@@ -701,6 +763,7 @@ def _iterate(A: TeamArrays, S: Search, Wk: Work, cand: np.ndarray, passes: int,
             p0 = min(max(at[b] - int(u[2] * ls), 0), ln - ls)
             for c in range(ls):
                 removed[nrem] = routes[k, p0 + c]
+                S.fresh[removed[nrem]] = True
                 nrem += 1
             _copy(scratch, 0, routes[k], 0, p0)
             _copy(scratch, p0, routes[k], p0 + ls, ln - p0 - ls)
@@ -731,6 +794,8 @@ def _iterate(A: TeamArrays, S: Search, Wk: Work, cand: np.ndarray, passes: int,
             is_removed[removed[c]] = False
         _insert_pass(A, S, Wk, _slack(pre_v, lens), order[:no])
         _improve(A, S, Wk, cand, passes)
+        for c in range(nrem):
+            S.fresh[removed[c]] = False
         v = _total(pre_v, lens)
         if v > best_v + _slack(pre_v, lens):
             best_v = v
@@ -754,9 +819,32 @@ def _slack(pre_v: np.ndarray, lens: np.ndarray) -> float:
 
 
 @hot
+def _on(S: Search, k: int) -> bool:
+    """Whether the passes look at route k (always, unless the search is focused)."""
+    return not S.focused[0] or S.live[k]
+
+
+@hot
+def _look(S: Search, x: int) -> bool:
+    """Whether the passes look at moves of target x: fresh, or in or next to a live route."""
+    if not S.focused[0] or S.fresh[x]:
+        return True
+    k = S.where[x]
+    if k >= 0 and S.live[k]:
+        return True
+    for c in range(S.nbr.shape[1]):
+        kb = S.where[S.nbr[x, c]]
+        if kb >= 0 and S.live[kb]:
+            return True
+    return False
+
+
+@hot
 def _apply(A: TeamArrays, S: Search, Wk: Work, k: int, seq: np.ndarray, n: int) -> None:
-    """Replace route k by ``seq[:n]`` and refresh its prefix states."""
+    """Replace route k by ``seq[:n]`` and refresh its prefix states (it becomes live)."""
     routes, lens, where, at = S.routes, S.lens, S.where, S.at
+    S.live[k] = True
+    S.changed[k] = True
     for q in range(lens[k]):
         if where[routes[k, q]] == k:
             where[routes[k, q]] = -1
@@ -784,7 +872,7 @@ def _insert_pass(A: TeamArrays, S: Search, Wk: Work, slack: float, cand: np.ndar
     scratch = Wk.scratch
     improved = False
     for x in cand:
-        if where[x] >= 0:
+        if where[x] >= 0 or not _look(S, x):
             continue
         _best, bk, bq = _best_insertion(A, S, Wk, x, -1, 0.0, slack)
         if bk >= 0:
@@ -802,7 +890,7 @@ def _remove_pass(A: TeamArrays, S: Search, Wk: Work, slack: float) -> bool:
     improved = False
     for k in range(lens.shape[0]):
         q = 0
-        while q < lens[k]:
+        while q < lens[k] and _on(S, k):
             ln = lens[k]
             _copy(scratch, 0, routes[k], 0, q)
             _copy(scratch, q, routes[k], q + 1, ln - q - 1)
@@ -827,7 +915,7 @@ def _relocate_pass(A: TeamArrays, S: Search, Wk: Work, slack: float) -> bool:
     improved = False
     for x in range(where.shape[0]):
         k1 = where[x]
-        if k1 < 0:
+        if k1 < 0 or not _look(S, x):
             continue
         ln1 = lens[k1]
         q1 = at[x]
@@ -898,13 +986,15 @@ def _swap_pass(A: TeamArrays, S: Search, Wk: Work, slack: float) -> bool:
     routes, lens, where, nbr = S.routes, S.lens, S.where, S.nbr
     improved = False
     for x in range(where.shape[0]):
-        if where[x] < 0:
+        if where[x] < 0 or not _look(S, x):
             continue
         for c in range(nbr.shape[1]):
             y = nbr[x, c]
             if where[y] >= 0 and where[x] >= 0 and _swap(A, S, Wk, slack, x, y):
                 improved = True
     for k in range(lens.shape[0]):
+        if not _on(S, k):
+            continue
         for q1 in range(lens[k]):
             for q2 in range(q1 + 1, lens[k]):
                 if _swap(A, S, Wk, slack, routes[k, q1], routes[k, q2]):
@@ -949,7 +1039,9 @@ def _tails_pass(A: TeamArrays, S: Search, Wk: Work, slack: float) -> bool:
         if nmem[k1] == 0:
             continue
         for k2 in range(k1 + 1, kk):
-            if nmem[k2] > 0 and _tails(A, S, Wk, slack, k1, 0, k2, 0):
+            if nmem[k2] > 0 and (_on(S, k1) or _on(S, k2)) and _tails(
+                A, S, Wk, slack, k1, 0, k2, 0
+            ):
                 improved = True
         q1 = 1
         while q1 <= lens[k1]:
@@ -957,9 +1049,9 @@ def _tails_pass(A: TeamArrays, S: Search, Wk: Work, slack: float) -> bool:
             for c in range(nbr.shape[1]):
                 b = nbr[a, c]
                 k2 = where[b]
-                if k2 >= 0 and k2 != k1 and routes[k1, q1 - 1] == a and _tails(
-                    A, S, Wk, slack, k1, q1, k2, at[b]
-                ):
+                if k2 >= 0 and k2 != k1 and routes[k1, q1 - 1] == a and (
+                    _on(S, k1) or _on(S, k2)
+                ) and _tails(A, S, Wk, slack, k1, q1, k2, at[b]):
                     improved = True
             q1 += 1
     return improved
@@ -972,6 +1064,8 @@ def _intra_pass(A: TeamArrays, S: Search, Wk: Work, slack: float) -> bool:
     scratch = Wk.scratch
     improved = False
     for k in range(lens.shape[0]):
+        if not _on(S, k):
+            continue
         for a in range(lens[k]):
             for b in range(a + 1, lens[k]):
                 ln = lens[k]
@@ -1036,14 +1130,26 @@ def _strip_dead(S: Search) -> None:
 # ------------------------------------------------------------------------------------------
 
 
+class Rollout(NamedTuple):
+    """What `rollout_rows` reads for one plan and step, gathered once (`rollout_prepare`).
+
+    ``near[i, :nnear[i]]``: the targets vehicle i can possibly enter within the step whatever
+    its heading; ``members``, ``nmem``: the teams compacted; ``model``: their route tables.
+    """
+
+    near: np.ndarray
+    nnear: np.ndarray
+    members: np.ndarray
+    nmem: np.ndarray
+    model: Model
+
+
 @nb.njit(cache=True)
-def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, headings: np.ndarray,
-                   step: float) -> np.ndarray:
-    """In-step captures plus the plan's continuation, for every row of ``headings``."""
+def rollout_prepare(A: TeamArrays, teams: np.ndarray, routes: np.ndarray,
+                    step: float) -> Rollout:
+    """The per-plan part of the rollout: reachable targets and team tables (`Rollout`)."""
     m = A.positions.shape[0]
     n = A.y.shape[0]
-    out = np.zeros(headings.shape[0])
-    # Targets a vehicle can possibly enter this step, whatever its heading.
     near = np.empty((m, n), dtype=np.int64)
     nnear = np.zeros(m, dtype=np.int64)
     for i in range(m):
@@ -1057,14 +1163,99 @@ def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, heading
                 nnear[i] += 1
     members, nmem = compact_teams(teams)
     model = team_tables(A, members, nmem, routes, False)
+    return Rollout(near, nnear, members, nmem, model)
+
+
+@nb.njit(cache=True)
+def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, headings: np.ndarray,
+                   step: float) -> np.ndarray:
+    """In-step captures plus the plan's continuation, for every row of ``headings``."""
+    return rollout_rows(A, rollout_prepare(A, teams, routes, step), routes, headings, step)
+
+
+@nb.njit(cache=True)
+def _instep_p(A: TeamArrays, vel: np.ndarray, s: float, j: int, li: int, hdist: np.ndarray,
+              htime: np.ndarray) -> float:
+    """The capture probability of j entered by vehicle li at s into the step (the simulator's)."""
+    m = A.positions.shape[0]
+    nd = A.need[j]
+    if m == 1 or m < nd:
+        return A.single_p_min[j]
+    if nd == 2:
+        hi = -1
+        hbest = INF
+        hd = 0.0
+        for i in range(m):
+            if i == li:
+                continue
+            dx = A.positions[i, 0] + vel[i, 0] * s - A.y[j, 0]
+            dy = A.positions[i, 1] + vel[i, 1] * s - A.y[j, 1]
+            d = math.sqrt(dx * dx + dy * dy)
+            if d / A.speeds[i] < hbest:
+                hbest = d / A.speeds[i]
+                hi = i
+                hd = d
+        return probability_at(hd, pair_value(A.d_star, j, li, hi), pair_value(A.p_max, j, li, hi),
+                              pair_value(A.p_min, j, li, hi), pair_value(A.decay, j, li, hi))
+    # The simulator's Z_j^b: the nd - 1 others nearest by travel time (stable order); p from
+    # the farthest of them (first of equals).
+    for i in range(m):
+        dx = A.positions[i, 0] + vel[i, 0] * s - A.y[j, 0]
+        dy = A.positions[i, 1] + vel[i, 1] * s - A.y[j, 1]
+        hdist[i] = math.sqrt(dx * dx + dy * dy)
+        htime[i] = INF if i == li else hdist[i] / A.speeds[i]
+    order = np.argsort(htime, kind="mergesort")
+    hi = order[0]
+    for c in range(1, nd - 1):
+        if hdist[order[c]] > hdist[hi]:
+            hi = order[c]
+    return probability_at(hdist[hi], pair_value(A.d_star, j, li, hi),
+                          pair_value(A.p_max, j, li, hi), pair_value(A.p_min, j, li, hi),
+                          pair_value(A.decay, j, li, hi))
+
+
+@nb.njit(cache=True)
+def _team_changed(members: np.ndarray, nm: int, k: int, row: np.ndarray, ref: np.ndarray,
+                  route: np.ndarray, captured: np.ndarray, ref_captured: np.ndarray) -> bool:
+    """Whether team k's continuation may differ from the first row's (a heading or a capture)."""
+    for m in range(nm):
+        i = members[k, m]
+        if row[i] != ref[i]:
+            return True
+    for c in range(route.shape[0]):
+        j = route[c]
+        if j < 0:
+            break
+        if captured[j] != ref_captured[j]:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def rollout_rows(A: TeamArrays, R: Rollout, routes: np.ndarray, headings: np.ndarray,
+                 step: float) -> np.ndarray:
+    """`rollout_kernel` from a `Rollout`.
+
+    A team's continuation depends only on its members' headings and on which targets of its
+    route the step captures; rows after the first re-evaluate only the teams where either
+    differs from the first row and take the others' values from it (summed in team order as
+    `plan_value_kernel` sums them, so every row's value is the same to the last bit).
+    """
+    m = A.positions.shape[0]
+    n = A.y.shape[0]
+    near, nnear, members, nmem, model = R
+    kk = members.shape[0]
+    out = np.zeros(headings.shape[0])
     entry = np.full(n, INF)
     lead = np.full(n, -1, dtype=np.int64)
     captured = np.zeros(n, dtype=np.bool_)
+    ref_captured = np.zeros(n, dtype=np.bool_)
+    ref_cont = np.zeros(kk)
     touched = np.empty(n, dtype=np.int64)
     vel = np.empty((m, 2))
     reached = np.empty((m, 2))
     cur = make_cursor(members.shape[1])
-    none = np.empty((1, 0), dtype=np.int64)
+    none = np.empty(0, dtype=np.int64)
     hdist = np.empty(m)
     htime = np.empty(m)
     t_end = A.time + step
@@ -1099,51 +1290,34 @@ def rollout_kernel(A: TeamArrays, teams: np.ndarray, routes: np.ndarray, heading
             captured[j] = True
             if te > A.mission_time:
                 continue
-            li = lead[j]
-            nd = A.need[j]
-            if m == 1 or m < nd:
-                p = A.single_p_min[j]
-            elif nd == 2:
-                hi = -1
-                hbest = INF
-                hd = 0.0
-                for i in range(m):
-                    if i == li:
-                        continue
-                    dx = A.positions[i, 0] + vel[i, 0] * s - A.y[j, 0]
-                    dy = A.positions[i, 1] + vel[i, 1] * s - A.y[j, 1]
-                    d = math.sqrt(dx * dx + dy * dy)
-                    if d / A.speeds[i] < hbest:
-                        hbest = d / A.speeds[i]
-                        hi = i
-                        hd = d
-                p = probability_at(hd, A.d_star[j, li, hi], A.p_max[j, li, hi],
-                                   A.p_min[j, li, hi], A.decay[j, li, hi])
-            else:
-                # The simulator's Z_j^b: the nd - 1 others nearest by travel time (stable
-                # order); p from the farthest of them (first of equals).
-                for i in range(m):
-                    dx = A.positions[i, 0] + vel[i, 0] * s - A.y[j, 0]
-                    dy = A.positions[i, 1] + vel[i, 1] * s - A.y[j, 1]
-                    hdist[i] = math.sqrt(dx * dx + dy * dy)
-                    htime[i] = INF if i == li else hdist[i] / A.speeds[i]
-                order = np.argsort(htime, kind="mergesort")
-                hi = order[0]
-                for c in range(1, nd - 1):
-                    if hdist[order[c]] > hdist[hi]:
-                        hi = order[c]
-                p = probability_at(hdist[hi], A.d_star[j, li, hi], A.p_max[j, li, hi],
-                                   A.p_min[j, li, hi], A.decay[j, li, hi])
+            p = _instep_p(A, vel, s, j, lead[j], hdist, htime)
             if te < A.vanish[j]:
                 instep += reward_at(te, A.r_max[j], A.deadline[j], A.alpha[j], A.beta[j]) * p
         cont = 0.0
         if t_end <= A.mission_time:
-            cont = plan_value_kernel(A, reached, t_end, members, nmem, routes, captured, model,
-                                     cur, none)
+            for k in range(kk):
+                nm = nmem[k]
+                if nm == 0:
+                    continue
+                v = ref_cont[k]
+                if b == 0 or _team_changed(members, nm, k, headings[b], headings[0], routes[k],
+                                           captured, ref_captured):
+                    cur.times[:nm] = t_end
+                    cur.locs[:nm] = -1
+                    v, _ok = seq_value(A.mission_time, model, reached, k, members, nm, cur,
+                                       routes[k], routes.shape[1], captured, none)
+                if b == 0:
+                    ref_cont[k] = v
+                cont += v
         out[b] = instep + cont
         for c in range(ntouched):
             j = touched[c]
             entry[j] = INF
             lead[j] = -1
-            captured[j] = False
+            if b == 0:
+                ref_captured[j] = True
+            else:
+                captured[j] = False
+        if b == 0:
+            captured[:] = False
     return out

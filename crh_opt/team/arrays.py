@@ -33,7 +33,9 @@ class TeamArrays(NamedTuple):
     r_max, deadline, alpha, beta, size : numpy.ndarray
         Reward parameters (2) and disk radii, (N,) each.
     d_star, p_max, p_min, decay : numpy.ndarray
-        Capture parameters per target and (lead, helper) pair, (N, M, M) each.
+        Capture parameters per target and (lead, helper) pair, (N, M, M) each; or (N, 1, 1)
+        when every pair of a target has the same value (`normalized` makes a broadcast
+        (N, M, M) view so; the kernels read both through ``_kernels.pair_value``).
     single_p_min : numpy.ndarray
         Probability with no helper, (N,).
     need : numpy.ndarray
@@ -139,7 +141,6 @@ def normalized(a: TeamArrays) -> TeamArrays:
     One numba signature only: the same dtypes and layouts whatever the caller passed.
     """
     m, n = a.positions.shape[0], a.y.shape[0]
-    cube = (n, m, m)
     return TeamArrays(
         positions=as_float64(a.positions).reshape(m, 2),
         speeds=as_float64(a.speeds).reshape(m),
@@ -151,11 +152,26 @@ def normalized(a: TeamArrays) -> TeamArrays:
         alpha=as_float64(a.alpha).reshape(n),
         beta=as_float64(a.beta).reshape(n),
         size=as_float64(a.size).reshape(n),
-        d_star=as_float64(a.d_star).reshape(cube),
-        p_max=as_float64(a.p_max).reshape(cube),
-        p_min=as_float64(a.p_min).reshape(cube),
-        decay=as_float64(a.decay).reshape(cube),
+        d_star=_cube(a.d_star, n, m),
+        p_max=_cube(a.p_max, n, m),
+        p_min=_cube(a.p_min, n, m),
+        decay=_cube(a.decay, n, m),
         single_p_min=as_float64(a.single_p_min).reshape(n),
         need=np.ascontiguousarray(a.need, dtype=np.int64).reshape(n),
         vanish=as_float64(a.vanish).reshape(n),
     )
+
+
+def _cube(a: ArrayLike, n: int, m: int) -> np.ndarray:
+    """A capture-parameter cube as (N, M, M) float64, or (N, 1, 1) if given so or broadcast.
+
+    A view repeating one value per target over the pairs (zero strides on the pair axes, as
+    `crh_opt.objective.targets.target_arrays` returns for large fleets) becomes its (N, 1, 1)
+    values: the same numbers, without N M^2 of memory.
+    """
+    x = np.asarray(a)
+    if x.ndim == 3 and x.shape[1] == x.shape[2] and (
+        x.shape[1] == 1 or (x.shape[1] == m and x.strides[1] == 0 and x.strides[2] == 0)
+    ) and x.shape[0] == n:
+        return as_float64(x[:, :1, :1]).reshape(n, 1, 1)
+    return as_float64(x).reshape(n, m, m)

@@ -17,16 +17,17 @@ improves on its base plan.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from crh_opt.team.arrays import TeamArrays
 from crh_opt.team.config import TeamConfig
 from crh_opt.team.grouping import form_teams
-from crh_opt.team.plan import TeamPlan, plan_routes, remap_routes
+from crh_opt.team.plan import TeamPlan, focused, plan_routes, remap_routes
 from crh_opt.team.regroup import regroup as regroup_teams
-from crh_opt.team.rollout import plan_headings, rollout_values
+from crh_opt.team.rollout import PreparedRollout, plan_headings, prepare_rollout, rollout_values
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,6 +46,9 @@ class TeamContext:
         Scenario index of each local vehicle (to carry the plan to the next step).
     target_index : numpy.ndarray
         Scenario index of each local target.
+    build_s : float
+        Wall-clock seconds `team_context` took to build it (teams, plan and, from cold, the
+        grouping search; the kernels' first load or compile included): part of posing P_k.
     """
 
     arrays: TeamArrays
@@ -52,6 +56,9 @@ class TeamContext:
     step: float
     vehicle_index: np.ndarray
     target_index: np.ndarray
+    build_s: float = 0.0
+    # The rollout's per-plan tables, gathered on the first `values` call and reused.
+    _rollout: list[PreparedRollout] = field(default_factory=list, repr=False, compare=False)
 
     def values(self, headings: np.ndarray) -> np.ndarray:
         """Rollout values of heading vectors, shape (B, M) -> (B,).
@@ -66,7 +73,11 @@ class TeamContext:
         numpy.ndarray
             In-step expected reward plus the plan's value from the state reached.
         """
-        return rollout_values(self.arrays, self.plan.teams, self.plan.routes, headings, self.step)
+        if not self._rollout:
+            self._rollout.append(prepare_rollout(self.arrays, self.plan.teams, self.plan.routes,
+                                                 self.step))
+        return rollout_values(self.arrays, self.plan.teams, self.plan.routes, headings, self.step,
+                              prepared=self._rollout[0])
 
     def plan_headings(self, fallback: np.ndarray) -> np.ndarray:
         """Headings that fly every vehicle at its next target under the plan (the base policy).
@@ -110,11 +121,12 @@ def team_context(
     TeamContext
         The context.
     """
+    started = time.perf_counter()
     team_size = config.size
     if arrays.need.size:
         # Teams at least as large as the largest b_j, so every target can be served.
         team_size = max(team_size, int(arrays.need.max()))
-    prev_teams = warm = None
+    prev_teams = warm = live = None
     if previous is not None:
         vmap = {int(v): i for i, v in enumerate(vehicle_index)}
         old = previous.plan.teams
@@ -126,10 +138,36 @@ def team_context(
         target_map = np.array([tmap.get(int(t), -1) for t in previous.target_index],
                               dtype=np.int64)
         warm = remap_routes(prev_teams, previous.plan.routes, teams, target_map)
-    plan = plan_routes(arrays, teams, warm, config)
+        if focused(arrays):
+            live = _changed_teams(prev_teams, previous.plan.routes, teams, target_map,
+                                  arrays.y.shape[0])
+    plan = plan_routes(arrays, teams, warm, config, live=live)
     if config.regroup and previous is None:
         # Only from cold: regrouping again at appearances or failures gained nothing
         # measurable (docs/model.md, the team formulation), and it searches many whole plans.
         plan = regroup_teams(arrays, plan, config, size=team_size)
     return TeamContext(arrays=arrays, plan=plan, step=float(config.step),
-                       vehicle_index=np.array(vehicle_index), target_index=np.array(target_index))
+                       vehicle_index=np.array(vehicle_index), target_index=np.array(target_index),
+                       build_s=time.perf_counter() - started)
+
+
+def _changed_teams(prev_teams: np.ndarray, prev_routes: np.ndarray, teams: np.ndarray,
+                   target_map: np.ndarray, targets: int) -> np.ndarray | None:
+    """Teams whose plan changed since the previous step, for a search focused on them.
+
+    A team is unchanged when the previous step had a team of the same members and every target
+    of its route is still present; a new team, or a route that lost a target, is changed. A
+    target that appeared (more targets now than the previous step's still present) returns
+    None: the whole plan is searched.
+    """
+    if targets > int((target_map >= 0).sum()):
+        return None
+    rows = {frozenset(int(i) for i in row if i >= 0): p for p, row in enumerate(prev_teams)}
+    live = np.ones(teams.shape[0], dtype=np.bool_)
+    for k, row in enumerate(teams):
+        p = rows.get(frozenset(int(i) for i in row if i >= 0))
+        if p is None:
+            continue
+        route = prev_routes[p][prev_routes[p] >= 0]
+        live[k] = bool((target_map[route[route < target_map.size]] < 0).any()) or not route.size
+    return live

@@ -10,6 +10,15 @@ import networkx as nx
 import numpy as np
 from numpy.typing import ArrayLike
 
+# Above this many vehicles to pair, the matching is searched on the graph of each vehicle's
+# `MATCH_NEIGHBOURS` nearest others instead of the complete graph (networkx's blossom takes
+# O(M^3) on M^2 edges: ~25 s at 200 vehicles). A minimum-distance pairing in the plane uses
+# short edges, so it is almost always inside that graph; when the sparse graph has no perfect
+# matching, the complete graph is used. At and below it (every family up to m50n200) the
+# matching is the exact one on the complete graph.
+SPARSE_MATCHING_ABOVE = 100
+MATCH_NEIGHBOURS = 10
+
 
 def form_teams(
     positions: ArrayLike,
@@ -65,11 +74,7 @@ def form_teams(
     if team_size == 1:
         new = [[i] for i in free]
     elif team_size == 2 and len(free) >= 2:
-        graph = nx.Graph()
-        graph.add_weighted_edges_from(
-            (a, b, float(dist[a, b])) for x, a in enumerate(free) for b in free[x + 1 :]
-        )
-        new = [sorted((int(a), int(b))) for a, b in nx.min_weight_matching(graph)]
+        new = _pairs(free, dist)
     elif team_size > 2:
         new = _greedy_groups(free, dist, team_size)
     new.sort()
@@ -89,6 +94,27 @@ def form_teams(
     for k, t in enumerate(teams):
         out[k, : len(t)] = t
     return out
+
+
+def _pairs(free: list[int], dist: np.ndarray) -> list[list[int]]:
+    """A minimum-total-distance maximum matching of ``free`` (sparse above a size: see top)."""
+    matching = None
+    if len(free) > SPARSE_MATCHING_ABOVE:
+        sub = dist[np.ix_(free, free)]
+        near = np.argsort(sub, axis=1, kind="stable")[:, 1 : MATCH_NEIGHBOURS + 1]
+        graph = nx.Graph()
+        graph.add_weighted_edges_from((free[x], free[int(y)], float(sub[x, y]))
+                                      for x in range(len(free)) for y in near[x])
+        matching = nx.min_weight_matching(graph)
+        if len(matching) < len(free) // 2:
+            matching = None
+    if matching is None:
+        graph = nx.Graph()
+        graph.add_weighted_edges_from(
+            (a, b, float(dist[a, b])) for x, a in enumerate(free) for b in free[x + 1 :]
+        )
+        matching = nx.min_weight_matching(graph)
+    return [sorted((int(a), int(b))) for a, b in matching]
 
 
 def _greedy_groups(free: list[int], dist: np.ndarray, size: int) -> list[list[int]]:

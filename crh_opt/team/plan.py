@@ -27,6 +27,17 @@ KERNELS_NOTICE = "preparing the team kernels (numba compiles them on the first r
 # The search budget when none is given: the team formulation's own (`TeamConfig`).
 DEFAULT_CONFIG = TeamConfig()
 
+# Above this M x N the plan's search is *focused* (docs/model.md, *The plan's local search*):
+# each ruin-and-recreate round, and each candidate grouping of `crh_opt.team.regroup`, looks
+# only at the moves next to the routes it changed. At and below it (every family up to m50n200
+# and the golden missions) the search is exactly the unfocused one.
+FOCUS_ABOVE = 10_000
+
+
+def focused(arrays: TeamArrays) -> bool:
+    """Whether a plan of this problem is searched focused (M x N above `FOCUS_ABOVE`)."""
+    return arrays.positions.shape[0] * arrays.y.shape[0] > FOCUS_ABOVE
+
 
 @dataclass(frozen=True)
 class TeamPlan:
@@ -135,6 +146,8 @@ def plan_routes(
     *,
     neighbours: int = 10,
     threshold: float = 0.0,
+    live: np.ndarray | None = None,
+    distances: np.ndarray | None = None,
 ) -> TeamPlan:
     """Routes for ``teams`` by construction and local search (module docstring).
 
@@ -159,6 +172,12 @@ def plan_routes(
     threshold : float
         Record-to-record acceptance: a round's plan is kept as the next round's start while it
         is within this fraction of the best value found; 0 keeps only plans as good as the best.
+    live : numpy.ndarray, optional
+        (K,) bool: search focused, from the start on the routes marked (the others are taken
+        as already improved); default focused rounds only, and only above `FOCUS_ABOVE`.
+    distances : numpy.ndarray, optional
+        ``crh_opt.team._kernels.target_distances`` of ``arrays``, when many plans of one problem
+        are searched (the grouping search): computed once instead of per call.
 
     Returns
     -------
@@ -177,10 +196,13 @@ def plan_routes(
         rounds += int(config.cold_restarts)
     rounds = rounds if n > 1 and passes > 0 else 0
     noise = _round_noise(a, t.shape[0], rounds)
+    if live is None:
+        live = np.ones(t.shape[0] if focused(a) else 0, dtype=np.bool_)
+    dd = np.empty((0, 0)) if distances is None else np.ascontiguousarray(distances, dtype=float)
     with waiting(KERNELS_NOTICE):
         routes, evals, _built, _wins = kern.local_search(
             a, t, warm, int(passes), float(tolerance), int(neighbours), noise, int(ruin),
-            float(threshold))
+            float(threshold), np.ascontiguousarray(live, dtype=np.bool_), dd)
     routes = np.ascontiguousarray(routes)
     return TeamPlan(
         teams=t.copy(), routes=routes, value=plan_value(a, t, routes), evaluations=int(evals)

@@ -34,21 +34,27 @@ import dataclasses
 
 import numpy as np
 
-from crh_opt.team.arrays import TeamArrays
+from crh_opt.team import _kernels as kern
+from crh_opt.team.arrays import TeamArrays, normalized
 from crh_opt.team.config import TeamConfig
-from crh_opt.team.plan import TeamPlan, plan_routes
+from crh_opt.team.plan import TeamPlan, focused, plan_routes
 
 
 def _team_pairs(teams: np.ndarray, positions: np.ndarray, neighbours: int) -> list[tuple[int, int]]:
     """Pairs (p, q), p < q, each team with its ``neighbours`` nearest teams, nearest first."""
     k = teams.shape[0]
+    pos = np.asarray(positions, dtype=float).reshape(-1, 2)
+    m = pos.shape[0]
+    # gap[p, q]: the least member-to-member distance, over every slot pair at once (a padding
+    # slot points at an extra row and column of inf).
+    dist = np.full((m + 1, m + 1), np.inf)
+    dist[:m, :m] = np.hypot(*(pos[:, None, :] - pos[None, :, :]).transpose(2, 0, 1))
+    slots = np.where(teams >= 0, teams, m)
     gap = np.full((k, k), np.inf)
-    for p in range(k):
-        mp = positions[teams[p][teams[p] >= 0]]
-        for q in range(p + 1, k):
-            mq = positions[teams[q][teams[q] >= 0]]
-            d = np.hypot(*(mp[:, None, :] - mq[None, :, :]).transpose(2, 0, 1)).min()
-            gap[p, q] = gap[q, p] = d
+    for a in range(slots.shape[1]):
+        for b in range(slots.shape[1]):
+            gap = np.minimum(gap, dist[slots[:, a][:, None], slots[:, b][None, :]])
+    np.fill_diagonal(gap, np.inf)
     chosen: set[tuple[int, int]] = set()
     for p in range(k):
         for q in np.argsort(gap[p], kind="stable")[: min(neighbours, k - 1)]:
@@ -119,6 +125,11 @@ def regroup(
     teams, routes, value = plan.teams, plan.routes, plan.value
     work, used = plan.evaluations, 0
     pairs = _team_pairs(plan.teams, arrays.positions, neighbours)
+    # One problem for every candidate: its target distances are computed once. Above
+    # FOCUS_ABOVE a candidate's search looks only at the moves next to the two teams it changes
+    # (the others' routes are the current plan's, already improved).
+    dd = kern.target_distances(normalized(arrays))
+    focus = focused(arrays)
     idle, at = 0, 0
     while idle < len(pairs) and used < evaluations:
         p, q = pairs[at]
@@ -127,7 +138,12 @@ def regroup(
             if used >= evaluations:
                 break
             trial_groups = [gp if k == p else gq if k == q else g for k, g in enumerate(groups)]
-            trial = plan_routes(arrays, _rows(trial_groups), routes, scoring)
+            live = None
+            if focus:
+                live = np.zeros(len(trial_groups), dtype=np.bool_)
+                live[[p, q]] = True
+            trial = plan_routes(arrays, _rows(trial_groups), routes, scoring, live=live,
+                                distances=dd)
             used += 1
             work += trial.evaluations
             if trial.value > value + 1e-10 * abs(value):
@@ -140,7 +156,8 @@ def regroup(
             at = (at + 1) % len(pairs)
     if config.restarts and value > plan.value:
         # The whole plan once more: targets may now move between any two teams.
-        full = plan_routes(arrays, teams, routes, dataclasses.replace(config, cold_restarts=0))
+        full = plan_routes(arrays, teams, routes, dataclasses.replace(config, cold_restarts=0),
+                           distances=dd)
         return TeamPlan(teams=full.teams, routes=full.routes, value=full.value,
                         evaluations=work + full.evaluations)
     return TeamPlan(teams=teams, routes=routes, value=value, evaluations=work)

@@ -9,6 +9,9 @@ one step, as the simulator counts it, plus the plan's value from the state reach
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,6 +28,7 @@ def rollout_values(
     routes: np.ndarray,
     headings: np.ndarray,
     step: float,
+    prepared: PreparedRollout | None = None,
 ) -> np.ndarray:
     """Score candidate heading vectors: captures during ``step`` plus the plan's continuation.
 
@@ -40,6 +44,10 @@ def rollout_values(
         (B, M) candidate headings in radians (or (M,) for one).
     step : float
         How long each candidate is flown, h >= 0.
+    prepared : PreparedRollout, optional
+        `prepare_rollout` of the same arrays, teams, routes and step, for many calls on one
+        plan (P_k's solver scores hundreds of batches): the same values, with the per-plan
+        work done once (``arrays``, ``teams``, ``routes`` and ``step`` are then not read).
 
     Returns
     -------
@@ -47,6 +55,12 @@ def rollout_values(
         (B,) in-step expected reward plus `plan_value` from the reached state (module
         docstring).
     """
+    if prepared is not None:
+        u = np.ascontiguousarray(np.atleast_2d(headings), dtype=np.float64)
+        if u.shape[1] != prepared.arrays.positions.shape[0]:
+            raise ValueError("headings must have one column per vehicle")
+        return _call("rows", kern.rollout_rows, prepared.arrays, prepared.kernel,
+                     prepared.routes, u, prepared.step)
     a = normalized(arrays)
     t = as_int64_2d(teams)
     r = routes_for(routes, t.shape[0], a.y.shape[0])
@@ -57,6 +71,71 @@ def rollout_values(
         raise ValueError("step must be >= 0")
     with waiting(KERNELS_NOTICE):
         return np.asarray(kern.rollout_kernel(a, t, r, u, float(step)))
+
+
+@dataclass(frozen=True)
+class PreparedRollout:
+    """`rollout_values`' inputs for one plan and step, checked and gathered once.
+
+    Attributes
+    ----------
+    arrays : TeamArrays
+        The problem, normalized.
+    routes : numpy.ndarray
+        The plan's routes, (K, L >= 1) int64.
+    step : float
+        How long candidates are flown.
+    kernel : crh_opt.team._kernels.Rollout
+        Reachable targets per vehicle and the team tables.
+    """
+
+    arrays: TeamArrays
+    routes: np.ndarray
+    step: float
+    kernel: kern.Rollout
+
+
+# Kernels called at least once in this process: later calls skip `waiting`, whose timer
+# thread would cost more than a batch of rollouts (P_k's solver calls hundreds per step).
+_READY: set[str] = set()
+
+
+def _call(name: str, kernel: Callable[..., Any], *args: Any) -> np.ndarray:
+    """``kernel(*args)`` as an array; the first call in a process under `waiting`."""
+    if name in _READY:
+        return np.asarray(kernel(*args))
+    with waiting(KERNELS_NOTICE):
+        out = np.asarray(kernel(*args))
+    _READY.add(name)
+    return out
+
+
+def prepare_rollout(arrays: TeamArrays, teams: np.ndarray, routes: np.ndarray,
+                    step: float) -> PreparedRollout:
+    """The part of `rollout_values` that depends on the plan and step only, to reuse.
+
+    Parameters
+    ----------
+    arrays : TeamArrays
+        The problem at time t.
+    teams, routes : numpy.ndarray
+        The plan, as for `rollout_values`.
+    step : float
+        How long candidates are flown.
+
+    Returns
+    -------
+    PreparedRollout
+        For ``rollout_values(..., prepared=)``.
+    """
+    if not step >= 0.0:
+        raise ValueError("step must be >= 0")
+    a = normalized(arrays)
+    t = as_int64_2d(teams)
+    r = routes_for(routes, t.shape[0], a.y.shape[0])
+    with waiting(KERNELS_NOTICE):
+        kernel = kern.rollout_prepare(a, t, r, float(step))
+    return PreparedRollout(arrays=a, routes=r, step=float(step), kernel=kernel)
 
 
 def plan_headings(

@@ -59,6 +59,8 @@ for _m, _n in ((4, 16), (10, 50), (50, 200)):
     for _suffix in ("", "-emerging", "-failures", "-emerging-failures"):
         _fam = _team(_m, _n, _suffix)
         FAMILIES[_fam.name] = _fam
+# Swarm scale: 200 vehicles, 1000 targets (benchmarks/bench_swarm.py).
+FAMILIES["m200n1000"] = _team(200, 1000)
 
 # The rest of the mission model at m4n16 scale (area 20 sqrt(N/4), T = 400).
 _MODEL_FAMILIES: dict[str, tuple[int, dict[str, Any]]] = {

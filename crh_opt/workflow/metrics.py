@@ -72,15 +72,20 @@ def mission_metrics(result: MissionResult) -> dict[str, float | int | bool | Non
     Returns
     -------
     dict
-        ``all_visited`` (stationarity in the sense of every target visited), ``visited``,
-        ``reversals``, ``distance`` (total flown), ``distance_per_reward`` (None when nothing
-        was collected).
+        ``all_visited`` (stationarity in the sense of every target visited), ``visited``
+        (visits), ``expected_captures`` (the visits' capture probabilities summed),
+        ``visits_possible`` (visits with a capture probability above 0), ``reversals``,
+        ``distance`` (total flown), ``distance_per_reward`` (None when nothing was collected).
     """
     distance = float(path_lengths(result).sum())
     reward = result.total_reward
     return {
         "all_visited": result.all_visited,
         "visited": len(result.captures),
+        # A visit is not a capture: it succeeds with its probability, which is 0 when the
+        # target's team could never be formed.
+        "expected_captures": math.fsum(c.probability for c in result.captures),
+        "visits_possible": sum(1 for c in result.captures if c.probability > 0.0),
         "reversals": heading_reversals(result),
         "distance": distance,
         "distance_per_reward": distance / reward if reward > 0 else None,

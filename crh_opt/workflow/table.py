@@ -1,9 +1,10 @@
 """Table I of the paper, reproduced and generalised: bound versus CRH, per scenario.
 
-One row per scenario: the reward upper bound (exhaustive search under the step-probability model
-by default), the CRH expected reward, the ES time lower bound (the least completion time over all
-visiting sequences), the CRH completion time, their ratios, the bound's method and status, and
-the solver's own stats. Written as Markdown, LaTeX (booktabs), CSV, JSON and a figure.
+One row per scenario: the reward upper bound (by default the tightest step-model bound that
+answers: the exhaustive search where it can, `tightest`), the CRH expected reward, the ES time
+lower bound (the least completion time over all visiting sequences), the CRH completion time,
+their ratios, the bound's method and status, and the solver's own stats. Written as Markdown,
+LaTeX (booktabs), CSV, JSON and a figure.
 
 Several formulations side by side (`multi_row`): the bound figures once per scenario, then one
 column group per formulation (its reward, completion time, ratios and solver stats). With one
@@ -19,8 +20,11 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from crh_opt.model import Scenario
-from crh_opt.workflow.bounding import compute_bound
+from crh_opt.workflow.bounding import bound_names, compute_bound, iter_bounds
 from crh_opt.workflow.metrics import bound_ratios
+
+TIGHTEST = "tightest"
+"""The default bound of a table: the least of the step-model bounds that answer (`tightest`)."""
 
 SHARED_KEYS = ("scenario", "bound", "time_lower_bound", "bound_completion_time", "bound_method",
                "bound_status", "bound_elapsed_s", "certified_bound", "certified_status",
@@ -105,7 +109,7 @@ def table_row(
     solver: str | None = None,
     solver_options: Mapping[str, Any] | None = None,
     formulation: str | None = None,
-    bound_method: str = "exhaustive",
+    bound_method: str = TIGHTEST,
     seed: int = 0,
     bound: Any = None,
     bracket: Mapping[str, Any] | None = None,
@@ -123,7 +127,8 @@ def table_row(
     formulation : str, optional
         CRH formulation (the scenario's by default).
     bound_method : str
-        Registered bound method of the ``bounds`` package.
+        Registered bound method, or `TIGHTEST` (the default: `tightest`); the row records the
+        method that gave the bound.
     seed : int
         The run's seed.
     bound : object, optional
@@ -149,7 +154,7 @@ def table_row(
         # The simulator returns the mission so far on Ctrl-C; a row of it would pass for a
         # finished one, so the interrupt goes on to the caller.
         raise KeyboardInterrupt
-    b = compute_bound(scenario, bound_method) if bound is None else bound
+    b = _bound(scenario, bound_method) if bound is None else bound
     reward, done = result.total_reward, result.completion_time
     bracket = sandwich(scenario, seed) if bracket is None else bracket
     return finish_row({
@@ -160,7 +165,7 @@ def table_row(
         "time_lower_bound": b.min_completion_time,
         "completion_time": done,
         "bound_completion_time": b.completion_time_of_best,
-        "bound_method": bound_method,
+        "bound_method": getattr(b, "method", bound_method),
         "bound_status": b.status,
         "bound_elapsed_s": b.elapsed_s,
         "all_visited": result.all_visited,
@@ -173,12 +178,44 @@ def table_row(
     }, [reward])
 
 
+def tightest(scenario: Scenario) -> Any:
+    """The tightest step-model bound that answers on ``scenario``.
+
+    The exhaustive search is the step model's optimum, so when it answers nothing is tighter
+    and no other method runs; otherwise every other step-model method runs (sharing the step
+    model) and the least finite bound is kept. With none answering, the first method's result
+    (its status says why) is returned.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission.
+
+    Returns
+    -------
+    object
+        The chosen method's result (its ``method`` names it).
+    """
+    names = bound_names("step")
+    results = []
+    for result in iter_bounds(scenario, names):
+        results.append(result)
+        if result.method == "exhaustive" and result.bound is not None:
+            return result
+    answered = [r for r in results if r.bound is not None and r.bound == r.bound]
+    return min(answered, key=lambda r: r.bound) if answered else results[0]
+
+
+def _bound(scenario: Scenario, method: str) -> Any:
+    return tightest(scenario) if method == TIGHTEST else compute_bound(scenario, method)
+
+
 def multi_row(
     scenario: Scenario,
     formulations: Sequence[str],
     solver: str | None = None,
     solver_options: Mapping[str, Any] | None = None,
-    bound_method: str = "exhaustive",
+    bound_method: str = TIGHTEST,
     seed: int = 0,
     *,
     on_run: Callable[[str], None] | None = None,
@@ -196,7 +233,7 @@ def multi_row(
     solver_options : Mapping, optional
         Its options.
     bound_method : str
-        Registered bound method (computed once for the scenario).
+        Registered bound method or `TIGHTEST` (computed once for the scenario).
     seed : int
         The runs' seed (the same for every formulation).
     on_run : callable, optional
@@ -213,7 +250,7 @@ def multi_row(
     KeyboardInterrupt
         On Ctrl-C (the row is then not made: a partial row would not fit the table).
     """
-    b = compute_bound(scenario, bound_method)
+    b = _bound(scenario, bound_method)
     bracket = sandwich(scenario, seed)
     row: dict[str, Any] = {}
     groups: dict[str, dict[str, Any]] = {}

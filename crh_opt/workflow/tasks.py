@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from crh_opt.errors import OptionError
+from crh_opt.model.scenario import DEFAULT_FORMULATION
+from crh_opt.sim.policy import CRH_POLICY
 from crh_opt.workflow.family import Family
 
 
@@ -31,10 +33,10 @@ class Task:
     seed : int
         The mission's seed: draws the family member and seeds the run (for a scenario file,
         only the solver's or policy's generator).
-    solver : str
-        Registered solver.
-    formulation : str
-        Registered formulation.
+    solver : str or None
+        Registered solver; None for a baseline policy (it uses none).
+    formulation : str or None
+        Registered formulation; None for a baseline policy.
     policy : str
         ``crh`` or another registered policy.
     solver_options : tuple
@@ -58,8 +60,8 @@ class Task:
 
     family: str | None
     seed: int
-    solver: str = "grid"
-    formulation: str = "paper"
+    solver: str | None = "grid"
+    formulation: str | None = "paper"
     policy: str = "crh"
     solver_options: tuple[tuple[str, str], ...] = ()
     bound: str | None = None
@@ -106,7 +108,8 @@ class Task:
         """
         opts = ",".join(f"{k}={v}" for k, v in self.solver_options)
         bound = self.bound or "-"
-        return (f"{self.scenario_id}|{self.solver}[{opts}]|{self.formulation}|{self.policy}|"
+        return (f"{self.scenario_id}|{self.solver or '-'}[{opts}]|{self.formulation or '-'}|"
+                f"{self.policy}|"
                 f"{self.seed}|{bound}|{version}")
 
 
@@ -213,7 +216,7 @@ def expand(
     families: Sequence[str | Family],
     seeds: Iterable[int],
     solvers: Sequence[str] = ("",),
-    formulations: Sequence[str] = ("paper",),
+    formulations: Sequence[str] = ("",),
     policies: Sequence[str] = ("crh",),
     solver_options: dict[str, str] | None = None,
     bound: str | None = None,
@@ -234,9 +237,10 @@ def expand(
         solver.
     formulations : sequence of str
         Formulation names; "" stands for the mission's own (a scenario file's
-        ``controller.formulation``; ``paper`` for a family).
+        ``controller.formulation``; `DEFAULT_FORMULATION` for a family).
     policies : sequence of str
-        Policy names.
+        Policy names: ``crh`` runs once per solver and formulation, a baseline policy once
+        per mission (its tasks name no solver or formulation).
     solver_options : dict, optional
         Options applied to every solver (each must be an option of every solver named).
     bound : str, optional
@@ -268,8 +272,8 @@ def expand(
         if named.setdefault(family.name, fields["family_spec"]) != fields["family_spec"]:
             raise OptionError(f"two families of the sweep are named {family.name!r} with "
                               "different parameters; give each its own name")
-        if (fields, "paper", seeds) not in sources:
-            sources.append((fields, "paper", seeds))
+        if (fields, DEFAULT_FORMULATION, seeds) not in sources:
+            sources.append((fields, DEFAULT_FORMULATION, seeds))
     paths = [s for s in scenarios if not isinstance(s, ScenarioFile)]
     files = {Path(s.path).resolve(): s for s in scenarios if isinstance(s, ScenarioFile)}
     for p in paths:
@@ -289,18 +293,22 @@ def _product(fields: dict[str, Any], own_formulation: str, seeds: list[int],
     from crh_opt.options import split_spec
 
     tasks = []
-    for sv in solvers:
-        # ``NAME:key=value,...``: that solver's own options, over the sweep's common ones.
-        sv_name, own = split_spec(sv, "solver") if sv else ("", {})
-        sv_opts = tuple(sorted({**dict(opts), **own}.items()))
-        for name in formulations:
-            fo = name or own_formulation
-            # "" stands for the formulation's own default solver, resolved here so that
-            # keys and rows name the solver that ran.
-            solver = sv_name or get_formulation(fo).default_solver
-            for po in policies:
-                if po == "crh":
-                    check_supported(solver, get_formulation(fo))
+    for po in dict.fromkeys(policies):
+        if po != CRH_POLICY:
+            # A baseline is one method: once per mission, with no CRH solver or formulation.
+            tasks += [Task(seed=s, solver=None, formulation=None, policy=po, bound=bound,
+                           **fields) for s in seeds]
+            continue
+        for sv in solvers:
+            # ``NAME:key=value,...``: that solver's own options, over the sweep's common ones.
+            sv_name, own = split_spec(sv, "solver") if sv else ("", {})
+            sv_opts = tuple(sorted({**dict(opts), **own}.items()))
+            for name in formulations:
+                fo = name or own_formulation
+                # "" stands for the formulation's own default solver, resolved here so that
+                # keys and rows name the solver that ran.
+                solver = sv_name or get_formulation(fo).default_solver
+                check_supported(solver, get_formulation(fo))
                 tasks += [Task(seed=s, solver=solver, formulation=fo, policy=po,
                                solver_options=sv_opts, bound=bound, **fields) for s in seeds]
     return tasks

@@ -3,7 +3,9 @@
 `tables` tabulates, for every vehicle and candidate heading, the terms of J that depend on that
 vehicle alone, and for every (lead, helper) pair the two factors of the split exponential;
 `product` then scores every combination of per-vehicle candidates from those tables with no
-transcendental call. The factorisation is derived in `solvers.factored`; these are its loops.
+transcendental call, and `pair_product` does the same, faster, for the full grid of M = 2 (the
+same values, bit for bit). The factorisation is derived in `solvers.factored`; these are its
+loops.
 """
 
 from __future__ import annotations
@@ -58,20 +60,29 @@ class TableInputs(NamedTuple):
 
 
 class Tables(NamedTuple):
-    """What `tables` returns; arrays by [vehicle, target, candidate] or [lead, helper, ...].
+    """What `tables` returns; arrays by [vehicle, target, candidate] or by vehicle pair.
 
     Attributes
     ----------
     dist, travel, lead_time, reward : numpy.ndarray
         Distance ``d``, travel time ``d / V_i``, the lead's travel ``max(d - c_j, 0) / V_i``
         and the reward ``R_j(T + lt)``, (M, N, K) each.
-    glead, ghelp : numpy.ndarray
-        Lead and helper factors of the split exponential, (M, M, N, K) each.
+    glead : numpy.ndarray
+        Lead factor of the split exponential by [lead a, helper b, target, candidate of a],
+        (M, M, N, K).
+    ghelp : numpy.ndarray
+        Helper factor by [helper b, lead a, target, candidate of b], (M, M, N, K): helper first,
+        so that ``ghelp[i]`` (vehicle i helping any lead) is one contiguous block.
     rwait : numpy.ndarray
-        The helper-side waited reward (zeros without ``wait``), (M, M, N, K).
+        The helper-side waited reward by [helper b, lead a, target, candidate of b],
+        (M, M, N, K); (M, M, N, 0) without ``wait``.
     largest : float
         The largest exponent magnitude met (the caller refuses the tables above
         `MAX_EXPONENT`).
+
+    Notes
+    -----
+    A vehicle never helps itself: the pair factors with a == b are not computed (1.0).
     """
 
     dist: np.ndarray
@@ -94,7 +105,7 @@ class ProductArrays(NamedTuple):
     cost : numpy.ndarray
         Turn cost of each vehicle at each candidate, (M, K).
     glead, ghelp, rwait : numpy.ndarray
-        As in `Tables`, (M, M, N, K).
+        As in `Tables` (``glead`` lead first, ``ghelp`` and ``rwait`` helper first).
     speeds : numpy.ndarray
         Vehicle speeds, (M,).
     d_star, p_max, p_min : numpy.ndarray
@@ -168,7 +179,7 @@ def tables(inputs: TableInputs) -> Tables:  # pragma: no cover - compiled
                                              beta[j])
     glead = np.empty((m, m, n, k))
     ghelp = np.empty((m, m, n, k))
-    rwait = np.zeros((m, m, n, k))
+    rwait = np.zeros((m, m, n, k if wait else 0))
     largest = 0.0
     for a in range(m):
         for b in range(m):
@@ -186,13 +197,20 @@ def tables(inputs: TableInputs) -> Tables:  # pragma: no cover - compiled
                 for u in range(k):
                     el = kap * ((v[b] * lead_time[a, j, u] + ds) - ref)
                     eh = -kap * (dist[b, j, u] - ref)
+                    # Every pair's exponents count toward `largest`, a == b too (the support
+                    # test sees the same pairs as always), but a vehicle never helps itself:
+                    # its factors are never read, and their exponentials are skipped.
                     largest = max(largest, abs(el), abs(eh))
+                    if a == b:
+                        glead[a, b, j, u] = 1.0
+                        ghelp[b, a, j, u] = 1.0
+                        continue
                     glead[a, b, j, u] = math.exp(min(el, MAX_EXPONENT))
-                    ghelp[a, b, j, u] = math.exp(min(eh, MAX_EXPONENT))
+                    ghelp[b, a, j, u] = math.exp(min(eh, MAX_EXPONENT))
                     if wait:
                         # Helper-side waited reward R(T + (d_b - d*)^+ / V_b).
                         wt = max(dist[b, j, u] - ds, 0.0) / v[b]
-                        rwait[a, b, j, u] = reward_scalar(t_end + wt, r_max[j], deadline[j],
+                        rwait[b, a, j, u] = reward_scalar(t_end + wt, r_max[j], deadline[j],
                                                           alpha[j], beta[j])
     return Tables(dist, travel, lead_time, rew, glead, ghelp, rwait, largest)
 
@@ -205,6 +223,11 @@ def product(choice: np.ndarray, counts: np.ndarray, arrays: ProductArrays, best_
     For each combination of the first M-1 vehicles it finds, per target, their lead and helper;
     the last vehicle then only changes a target's term if it is strictly faster than one of
     them (ties go to the vehicle listed first, as in (3)).
+
+    One function on purpose: numba reference-counts every array bound in a helper on every
+    call, and the per-target work (K candidates) is short enough for that to cost a third of
+    the time. The inner loops are branch-free, both cases computed and selected, so that LLVM
+    vectorises them. `pair_product` is the faster walk of the full M = 2 grid.
 
     Parameters
     ----------
@@ -244,13 +267,14 @@ def product(choice: np.ndarray, counts: np.ndarray, arrays: ProductArrays, best_
     store = out.shape[0] > 0
     # The last vehicle's rows, gathered once so the inner loop runs over contiguous memory.
     cl = choice[last, :kl]
+    kw = kl if wait else 0
     tr_l = np.empty((n, kl))
     di_l = np.empty((n, kl))
     lt_l = np.empty((n, kl))
     rw_l = np.empty((n, kl))
-    gl_l = np.empty((m, n, kl))  # glead[last, b]: the last vehicle leads, b helps
-    gh_l = np.empty((m, n, kl))  # ghelp[a, last]: a leads, the last vehicle helps
-    rw_h = np.empty((m, n, kl))  # rwait[a, last]: a leads, the last vehicle helps
+    gl_l = np.empty((m, n, kl))  # glead[last, i]: the last vehicle leads, i helps
+    gh_l = np.empty((m, n, kl))  # ghelp[last, i]: i leads, the last vehicle helps
+    wh_l = np.empty((m, n, kw))  # rwait[last, i]: the same pair (``wait`` only)
     for j in range(n):
         for c in range(kl):
             u = cl[c]
@@ -260,8 +284,9 @@ def product(choice: np.ndarray, counts: np.ndarray, arrays: ProductArrays, best_
             rw_l[j, c] = rew[last, j, u]
             for i in range(m):
                 gl_l[i, j, c] = glead[last, i, j, u]
-                gh_l[i, j, c] = ghelp[i, last, j, u]
-                rw_h[i, j, c] = rwait[i, last, j, u]
+                gh_l[i, j, c] = ghelp[last, i, j, u]
+                if wait:
+                    wh_l[i, j, c] = rwait[last, i, j, u]
     acc = np.empty(kl)
     pos = np.zeros(max(m - 1, 1), dtype=np.int64)  # odometer over the first m-1 vehicles
     head = np.zeros(m, dtype=np.int64)
@@ -306,49 +331,51 @@ def product(choice: np.ndarray, counts: np.ndarray, arrays: ProductArrays, best_
                     p = p_max[a, b, j]
                 else:
                     p = p_min[a, b, j] + (p_max[a, b, j] - p_min[a, b, j]) * (
-                        glead[a, b, j, ua] * ghelp[a, b, j, ub])
+                        glead[a, b, j, ua] * ghelp[b, a, j, ub])
                 base = rw_a * p
                 if wait:
-                    base = max(base, min(rw_a, rwait[a, b, j, ub]) * p_max[a, b, j])
+                    base = max(base, min(rw_a, rwait[b, a, j, ub]) * p_max[a, b, j])
             # Last vehicle leads (a helps): constants of the pair (last, a).
             ds1 = d_star[last, a, j]
             px1 = p_max[last, a, j]
             pn1 = p_min[last, a, j]
-            gh1 = ghelp[last, a, j, ua]
-            rwt1 = rwait[last, a, j, ua]
+            dp1 = px1 - pn1
+            gh1 = ghelp[a, last, j, ua]
             # a leads, last vehicle helps: constants of the pair (a, last).
             ds2 = d_star[a, last, j]
             px2 = p_max[a, last, j]
             pn2 = p_min[a, last, j]
+            dp2 = px2 - pn2
             gl2 = glead[a, last, j, ua]
-            # Branch-free over the candidates so the loop vectorises; both cases are computed.
-            # Two copies: without waiting, max(R p, 0) = R p, and the loop skips that work.
+            vlt_a = v_l * lt_a
             if wait:
+                rwt1 = rwait[a, last, j, ua]
                 for c in range(kl):
+                    rw_c = rw_l[j, c]
                     hd1 = d_a - v_a * lt_l[j, c]
                     hd1 = hd1 if hd1 > 0.0 else 0.0
-                    g1 = pn1 + (px1 - pn1) * (gl_l[a, j, c] * gh1)
-                    v1 = rw_l[j, c] * (px1 if hd1 < ds1 else g1)
-                    v1 = max(v1, min(rw_l[j, c], rwt1) * px1)
-                    hd2 = di_l[j, c] - v_l * lt_a
+                    g1 = pn1 + dp1 * (gl_l[a, j, c] * gh1)
+                    v1 = rw_c * (px1 if hd1 < ds1 else g1)
+                    v1 = max(v1, min(rw_c, rwt1) * px1)
+                    hd2 = di_l[j, c] - vlt_a
                     hd2 = hd2 if hd2 > 0.0 else 0.0
-                    g2 = pn2 + (px2 - pn2) * (gl2 * gh_l[a, j, c])
+                    g2 = pn2 + dp2 * (gl2 * gh_l[a, j, c])
                     v2 = rw_a * (px2 if hd2 < ds2 else g2)
-                    v2 = max(v2, min(rw_a, rw_h[a, j, c]) * px2)
+                    v2 = max(v2, min(rw_a, wh_l[a, j, c]) * px2)
                     t = tr_l[j, c]
                     acc[c] += v1 if t < t1 else (v2 if t < t2 else base)
             else:
-                # 1-D rows: plain strided loads, which LLVM vectorises more readily.
-                lt_r, rw_r, di_r, tr_r = lt_l[j], rw_l[j], di_l[j], tr_l[j]
-                gl_r, gh_r = gl_l[a, j], gh_l[a, j]
+                # Without waiting, max(R p, 0) = R p: the wait loop's extra work is skipped.
                 for c in range(kl):
-                    hd1 = d_a - v_a * lt_r[c]
+                    hd1 = d_a - v_a * lt_l[j, c]
                     hd1 = hd1 if hd1 > 0.0 else 0.0
-                    v1 = rw_r[c] * (px1 if hd1 < ds1 else pn1 + (px1 - pn1) * (gl_r[c] * gh1))
-                    hd2 = di_r[c] - v_l * lt_a
+                    g1 = pn1 + dp1 * (gl_l[a, j, c] * gh1)
+                    v1 = rw_l[j, c] * (px1 if hd1 < ds1 else g1)
+                    hd2 = di_l[j, c] - vlt_a
                     hd2 = hd2 if hd2 > 0.0 else 0.0
-                    v2 = rw_a * (px2 if hd2 < ds2 else pn2 + (px2 - pn2) * (gl2 * gh_r[c]))
-                    t = tr_r[c]
+                    g2 = pn2 + dp2 * (gl2 * gh_l[a, j, c])
+                    v2 = rw_a * (px2 if hd2 < ds2 else g2)
+                    t = tr_l[j, c]
                     acc[c] += v1 if t < t1 else (v2 if t < t2 else base)
         for c in range(kl):
             if store:
@@ -369,4 +396,101 @@ def product(choice: np.ndarray, counts: np.ndarray, arrays: ProductArrays, best_
             i -= 1
         if i < 0:
             break
+    return best
+
+
+@nb.njit(cache=True)
+def pair_product(choice: np.ndarray, counts: np.ndarray, arrays: ProductArrays,
+                 best_idx: np.ndarray, out: np.ndarray) -> float:  # pragma: no cover - compiled
+    """`product` for M = 2 without ``wait``, vehicle 1 over its whole table: the same values.
+
+    With one vehicle before the last, vehicle 0 leads every target and has no helper (t2 = inf;
+    with every travel time finite, ``t < t2`` always holds), so the inner loop needs two
+    selects, not three, and no lead/helper search; vehicle 1's rows are read in place, not
+    gathered. About a fifth faster than `product` on the full grid at 360 headings.
+
+    Parameters
+    ----------
+    choice, counts, arrays, best_idx, out
+        As in `product`.
+
+    Returns
+    -------
+    float
+        The best value, or NaN when the case does not apply (M != 2, ``wait``, vehicle 1's list
+        not ``0 .. K-1`` in order, or a travel time not finite; nothing is written): the caller
+        then runs `product`. A real best value is never NaN (it starts at -inf and only a
+        strictly larger value replaces it).
+    """
+    travel = arrays.travel
+    m, n, k = travel.shape
+    kl = counts[m - 1]
+    if m != 2 or arrays.wait or kl != k:
+        return np.nan
+    for c in range(kl):
+        if choice[1, c] != c:
+            return np.nan
+    for i in range(m):
+        for j in range(n):
+            for u in range(k):
+                if not math.isfinite(travel[i, j, u]):
+                    return np.nan
+    dist = arrays.dist
+    lead_time = arrays.lead_time
+    rew = arrays.reward
+    cost = arrays.cost
+    glead = arrays.glead
+    ghelp = arrays.ghelp
+    d_star = arrays.d_star
+    p_max = arrays.p_max
+    p_min = arrays.p_min
+    tr_l, di_l, lt_l, rw_l = travel[1], dist[1], lead_time[1], rew[1]
+    gl_l = glead[1, 0]  # vehicle 1 leads, 0 helps
+    gh_l = ghelp[1, 0]  # vehicle 0 leads, 1 helps
+    store = out.shape[0] > 0
+    acc = np.empty(kl)
+    v_a = arrays.speeds[0]
+    v_l = arrays.speeds[1]
+    best = -np.inf
+    row = 0
+    for q in range(counts[0]):
+        ua = choice[0, q]
+        prefix_cost = 0.0 - cost[0, ua]
+        for c in range(kl):
+            acc[c] = prefix_cost - cost[1, c]
+        for j in range(n):
+            t1 = travel[0, j, ua]
+            lt_a = lead_time[0, j, ua]
+            rw_a = rew[0, j, ua]
+            d_a = dist[0, j, ua]
+            ds1 = d_star[1, 0, j]  # vehicle 1 leads, 0 helps
+            px1 = p_max[1, 0, j]
+            pn1 = p_min[1, 0, j]
+            dp1 = px1 - pn1
+            gh1 = ghelp[0, 1, j, ua]
+            ds2 = d_star[0, 1, j]  # vehicle 0 leads, 1 helps
+            px2 = p_max[0, 1, j]
+            pn2 = p_min[0, 1, j]
+            dp2 = px2 - pn2
+            gl2 = glead[0, 1, j, ua]
+            vlt_a = v_l * lt_a
+            for c in range(kl):
+                hd1 = d_a - v_a * lt_l[j, c]
+                hd1 = hd1 if hd1 > 0.0 else 0.0
+                g1 = pn1 + dp1 * (gl_l[j, c] * gh1)
+                v1 = rw_l[j, c] * (px1 if hd1 < ds1 else g1)
+                hd2 = di_l[j, c] - vlt_a
+                hd2 = hd2 if hd2 > 0.0 else 0.0
+                g2 = pn2 + dp2 * (gl2 * gh_l[j, c])
+                v2 = rw_a * (px2 if hd2 < ds2 else g2)
+                acc[c] += v1 if tr_l[j, c] < t1 else v2
+        if store:
+            for c in range(kl):
+                out[row + c] = acc[c]
+        for c in range(kl):
+            if acc[c] > best:
+                best = acc[c]
+                best_idx[0] = ua
+                best_idx[1] = c
+        row += kl
     return best
