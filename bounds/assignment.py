@@ -33,7 +33,7 @@ from bounds.feasible import shared_feasible
 from bounds.model import StepModel
 from bounds.options import AssignmentOptions
 from bounds.relaxation import position_times, value_ceiling
-from bounds.result import BoundResult, unsupported_status, with_model_status
+from bounds.result import BoundResult, early_result, with_model_status
 from bounds.timebound import completion_time_lower_bound
 
 # Largest integer weight: OR-Tools scales costs by about N internally; stay far from int64 limits.
@@ -112,13 +112,9 @@ def assignment(model: StepModel, options: AssignmentOptions | None = None,
     shared = shared if shared is not None else {}
     started = time.perf_counter()
     n = model.num_targets
-    refused = unsupported_status(model)
-    if refused is not None:
-        return BoundResult("assignment", model, None, refused, time.perf_counter() - started, 0)
-    if n == 0:
-        return BoundResult("assignment", model, 0.0,
-                           with_model_status("ok: no targets present at the start", model),
-                           time.perf_counter() - started, 0)
+    early = early_result("assignment", model, started)
+    if early is not None:
+        return early
     t, c = assignment_weights(model)
     bound, mate = solve_assignment(c)
     elapsed = time.perf_counter() - started

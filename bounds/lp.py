@@ -23,7 +23,7 @@ from bounds.feasible import shared_feasible
 from bounds.model import StepModel
 from bounds.options import LPOptions
 from bounds.relaxation import pair_time_matrix, position_times, value_ceiling
-from bounds.result import BoundResult, unsupported_status, with_model_status
+from bounds.result import BoundResult, early_result, with_model_status
 from bounds.timebound import completion_time_lower_bound
 
 
@@ -231,13 +231,9 @@ def lp(model: StepModel, options: LPOptions | None = None,
     shared = shared if shared is not None else {}
     started = time.perf_counter()
     n = model.num_targets
-    refused = unsupported_status(model)
-    if refused is not None:
-        return BoundResult("lp", model, None, refused, time.perf_counter() - started, 0)
-    if n == 0:
-        return BoundResult("lp", model, 0.0,
-                           with_model_status("ok: no targets present at the start", model),
-                           time.perf_counter() - started, 0)
+    early = early_result("lp", model, started)
+    if early is not None:
+        return early
     if n > opts.max_targets:
         return BoundResult("lp", model, None,
                            with_model_status(f"too_large: {n} targets exceed max_targets = "

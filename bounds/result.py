@@ -219,3 +219,32 @@ def unsupported_status(model: StepModel, teams: bool = True) -> str | None:
     if not reasons:
         return None
     return "unsupported: " + "; ".join(reasons)
+
+
+def early_result(method: str, model: StepModel, started: float) -> BoundResult | None:
+    """The result of a relaxation that need not run: a model it cannot bound, or no targets.
+
+    Parameters
+    ----------
+    method : str
+        The method's name.
+    model : StepModel
+        The model.
+    started : float
+        ``time.perf_counter()`` when the method started.
+
+    Returns
+    -------
+    BoundResult or None
+        The refusal or the zero bound; None when the method has work to do.
+    """
+    import time
+
+    refused = unsupported_status(model)
+    if refused is not None:
+        return BoundResult(method, model, None, refused, time.perf_counter() - started, 0)
+    if model.num_targets == 0:
+        return BoundResult(method, model, 0.0,
+                           with_model_status("ok: no targets present at the start", model),
+                           time.perf_counter() - started, 0)
+    return None

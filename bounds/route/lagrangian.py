@@ -18,7 +18,7 @@ from bounds.assignment import assignment_weights, solve_assignment
 from bounds.feasible import shared_feasible
 from bounds.model import StepModel
 from bounds.options import RouteOptions
-from bounds.result import BoundResult, unsupported_status, with_model_status
+from bounds.result import BoundResult, early_result, with_model_status
 from bounds.route.problem import (
     Labels,
     RouteProblem,
@@ -58,13 +58,9 @@ def route(model: StepModel, options: RouteOptions | None = None,
     shared = shared if shared is not None else {}
     started = time.perf_counter()
     n = model.num_targets
-    refused = unsupported_status(model)
-    if refused is not None:
-        return BoundResult("route", model, None, refused, time.perf_counter() - started, 0)
-    if n == 0:
-        return BoundResult("route", model, 0.0,
-                           with_model_status("ok: no targets present at the start", model),
-                           time.perf_counter() - started, 0)
+    early = early_result("route", model, started)
+    if early is not None:
+        return early
     feas = shared_feasible(model, opts.feasible_time, shared)
     started = time.perf_counter()
     _t, c = assignment_weights(model)
